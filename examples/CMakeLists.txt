@@ -1,0 +1,13 @@
+# Each examples/<name>.cpp is a single-file program, built and run under CTest.
+file(GLOB spvloc_examples CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+foreach(source IN LISTS spvloc_examples)
+  get_filename_component(name ${source} NAME_WE)
+  add_executable(example_${name} ${source})
+  target_link_libraries(example_${name} PRIVATE spvloc spvloc_warnings)
+  if(TARGET spvloc::image_io)
+    target_link_libraries(example_${name} PRIVATE spvloc::image_io)
+  endif()
+  if(SPVLOC_BUILD_TESTS)
+    add_test(NAME example_${name} COMMAND example_${name} WORKING_DIRECTORY ${PROJECT_BINARY_DIR})
+  endif()
+endforeach()

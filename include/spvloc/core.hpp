@@ -1,0 +1,9 @@
+// SPDX-License-Identifier: Apache-2.0
+/// @file Umbrella header of the core module.
+#pragma once
+
+#include <spvloc/core/assert.hpp>
+#include <spvloc/core/error.hpp>
+#include <spvloc/core/parallel.hpp>
+#include <spvloc/core/units.hpp>
+#include <spvloc/version.hpp>

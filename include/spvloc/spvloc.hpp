@@ -1,0 +1,5 @@
+// SPDX-License-Identifier: Apache-2.0
+/// @file Umbrella header: the whole library.
+#pragma once
+
+#include <spvloc/core.hpp>

@@ -1,0 +1,18 @@
+#!/usr/bin/env bash
+# Installs the Debian packages spvloc needs (idempotent, quiet). Runs as root or with sudo.
+set -euo pipefail
+packages=(cmake g++ make pkg-config git clang-format libeigen3-dev libxtensor-dev doctest-dev libstb-dev
+  nlohmann-json3-dev libbenchmark-dev libomp-dev pybind11-dev python3-dev python3-numpy
+  python3-torch python3-torchvision python3-pytest python3-yaml)
+if [[ "${SPVLOC_WITH_EMBREE:-0}" == 1 ]]; then packages+=(libembree-dev); fi
+if [[ "${SPVLOC_WITH_FUZZ:-0}" == 1 ]]; then packages+=(clang libclang-rt-14-dev); fi
+missing=()
+for p in "${packages[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if ((${#missing[@]})); then
+  sudo=""; [[ $(id -u) -ne 0 ]] && sudo="sudo"
+  echo "installing: ${missing[*]}"
+  $sudo apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+fi

@@ -1,0 +1,65 @@
+# One doctest executable per module: tests/<module>/test_*.cpp -> spvloc_tests_<module>.
+find_package(doctest REQUIRED)
+
+add_library(spvloc_test_main OBJECT main.cpp)
+target_link_libraries(spvloc_test_main PUBLIC spvloc doctest::doctest spvloc_warnings)
+
+set(SPVLOC_TEST_DATA_DIR ${CMAKE_CURRENT_SOURCE_DIR}/data)
+set(SPVLOC_TEST_OUTPUT_DIR ${PROJECT_BINARY_DIR}/test-output)
+file(MAKE_DIRECTORY ${SPVLOC_TEST_OUTPUT_DIR})
+
+file(GLOB spvloc_test_modules LIST_DIRECTORIES true RELATIVE ${CMAKE_CURRENT_SOURCE_DIR}
+  ${CMAKE_CURRENT_SOURCE_DIR}/*)
+foreach(module IN LISTS spvloc_test_modules)
+  file(GLOB module_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${module}/test_*.cpp)
+  if(NOT module_sources)
+    continue()
+  endif()
+  set(target spvloc_tests_${module})
+  add_executable(${target} ${module_sources})
+  target_link_libraries(${target} PRIVATE spvloc_test_main spvloc doctest::doctest spvloc_warnings)
+  if(TARGET spvloc::image_io)
+    target_link_libraries(${target} PRIVATE spvloc::image_io)
+  endif()
+  target_include_directories(${target} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_compile_definitions(${target} PRIVATE
+    SPVLOC_TEST_DATA_DIR="${SPVLOC_TEST_DATA_DIR}"
+    SPVLOC_TEST_OUTPUT_DIR="${SPVLOC_TEST_OUTPUT_DIR}"
+    SPVLOC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  add_test(NAME ${module} COMMAND ${target})
+  # A module may add fixtures or extra tests (e.g. generated parity data).
+  include(${CMAKE_CURRENT_SOURCE_DIR}/${module}/tests.cmake OPTIONAL)
+endforeach()
+
+# Header self-containment: one translation unit per public header.
+file(GLOB_RECURSE spvloc_public_headers CONFIGURE_DEPENDS RELATIVE ${PROJECT_SOURCE_DIR}/include
+  ${PROJECT_SOURCE_DIR}/include/spvloc/*.hpp)
+set(header_sources)
+foreach(header IN LISTS spvloc_public_headers)
+  string(MAKE_C_IDENTIFIER ${header} header_id)
+  set(tu ${CMAKE_CURRENT_BINARY_DIR}/headers/${header_id}.cpp)
+  file(CONFIGURE OUTPUT ${tu} CONTENT "#include <${header}>\n#include <${header}>\n")
+  list(APPEND header_sources ${tu})
+endforeach()
+add_library(spvloc_header_check OBJECT ${header_sources})
+target_link_libraries(spvloc_header_check PRIVATE spvloc spvloc_warnings)
+if(TARGET spvloc::image_io)
+  target_link_libraries(spvloc_header_check PRIVATE spvloc::image_io)
+endif()
+
+# Module boundaries (DESIGN.md section 2): arrows point down only.
+add_test(NAME module_boundaries
+  COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/cmake/check_boundaries.cmake)
+
+# Consumer test: install the package and build a tiny project with find_package(spvloc).
+add_test(NAME consumer_find_package
+  COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DBINARY_DIR=${PROJECT_BINARY_DIR}
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/cmake/consumer.cmake)
+
+# Formatting of every C++ source (clang-format --dry-run -Werror).
+find_program(CLANG_FORMAT NAMES clang-format-14 clang-format)
+if(CLANG_FORMAT)
+  add_test(NAME format
+    COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DCLANG_FORMAT=${CLANG_FORMAT}
+            -P ${CMAKE_CURRENT_SOURCE_DIR}/cmake/check_format.cmake)
+endif()

@@ -1,0 +1,5 @@
+cmake_minimum_required(VERSION 3.21)
+project(spvloc_consumer LANGUAGES CXX)
+find_package(spvloc 0.1 REQUIRED)
+add_executable(consumer main.cpp)
+target_link_libraries(consumer PRIVATE spvloc::spvloc)

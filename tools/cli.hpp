@@ -1,0 +1,142 @@
+// SPDX-License-Identifier: Apache-2.0
+/// @file Shared plumbing of the spvloc CLI: argument parsing and self-registering subcommands.
+#pragma once
+
+#include <charconv>
+#include <cmath>
+#include <functional>
+#include <map>
+#include <optional>
+#include <set>
+#include <string>
+#include <vector>
+
+#include <spvloc/core/error.hpp>
+
+namespace spvloc::cli {
+
+/// Bad command-line usage; main prints it with the subcommand's usage and exits 2.
+class usage_error : public spvloc::error {
+  public:
+    using spvloc::error::error;
+};
+
+/// Parsed arguments: positionals, `--key value` options and `--flag` switches.
+/// Each subcommand declares which names are flags; everything else after `--` takes a value.
+class Args {
+  public:
+    Args(std::vector<std::string> argv, const std::set<std::string>& flags) {
+        for (std::size_t i = 0; i < argv.size(); ++i) {
+            const std::string& a = argv[i];
+            if (a.rfind("--", 0) == 0 && a.size() > 2) {
+                std::string key = a.substr(2);
+                if (const auto eq = key.find('='); eq != std::string::npos) {
+                    options_[key.substr(0, eq)] = key.substr(eq + 1);
+                } else if (flags.count(key)) {
+                    flags_.insert(key);
+                } else {
+                    if (i + 1 >= argv.size())
+                        throw usage_error("option --" + key + " needs a value");
+                    options_[key] = argv[++i];
+                }
+            } else {
+                positional_.push_back(a);
+            }
+        }
+    }
+
+    [[nodiscard]] const std::vector<std::string>& positional() const noexcept {
+        return positional_;
+    }
+    [[nodiscard]] bool flag(const std::string& name) const { return flags_.count(name) > 0; }
+    [[nodiscard]] bool has(const std::string& name) const { return options_.count(name) > 0; }
+
+    /// The option's text, or throws usage_error when it is missing.
+    [[nodiscard]] std::string str(const std::string& name) const {
+        auto it = options_.find(name);
+        if (it == options_.end())
+            throw usage_error("missing required option --" + name);
+        return it->second;
+    }
+    [[nodiscard]] std::string str(const std::string& name, std::string fallback) const {
+        return has(name) ? str(name) : fallback;
+    }
+
+    /// A finite number, or throws usage_error naming the option.
+    [[nodiscard]] double number(const std::string& name) const {
+        return parse_number(name, str(name));
+    }
+    [[nodiscard]] double number(const std::string& name, double fallback) const {
+        return has(name) ? number(name) : fallback;
+    }
+    [[nodiscard]] long integer(const std::string& name, long fallback) const {
+        if (!has(name))
+            return fallback;
+        const std::string text = str(name);
+        long value = 0;
+        auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), value);
+        if (ec != std::errc() || end != text.data() + text.size())
+            throw usage_error("--" + name + " expects an integer, got '" + text + "'");
+        return value;
+    }
+
+    /// Comma-separated finite numbers ("1.0,2,3"), exactly `count` of them.
+    [[nodiscard]] std::vector<double> numbers(const std::string& name, std::size_t count) const {
+        std::vector<double> out;
+        std::string text = str(name), item;
+        for (std::size_t start = 0;;) {
+            const auto comma = text.find(',', start);
+            out.push_back(parse_number(name, text.substr(start, comma - start)));
+            if (comma == std::string::npos)
+                break;
+            start = comma + 1;
+        }
+        if (out.size() != count)
+            throw usage_error("--" + name + " expects " + std::to_string(count) +
+                              " comma-separated numbers, got '" + text + "'");
+        return out;
+    }
+
+    /// Rejects options the subcommand does not know, naming the first one.
+    void allow_only(const std::set<std::string>& names) const {
+        for (auto& [key, value] : options_)
+            if (!names.count(key))
+                throw usage_error("unknown option --" + key);
+        for (auto& key : flags_)
+            if (!names.count(key))
+                throw usage_error("unknown option --" + key);
+    }
+
+  private:
+    static double parse_number(const std::string& name, const std::string& text) {
+        double value = 0;
+        auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), value);
+        if (ec != std::errc() || end != text.data() + text.size() || !std::isfinite(value))
+            throw usage_error("--" + name + " expects a finite number, got '" + text + "'");
+        return value;
+    }
+
+    std::vector<std::string> positional_;
+    std::map<std::string, std::string> options_;
+    std::set<std::string> flags_;
+};
+
+/// A subcommand: its usage line, the switches that take no value, and its body (returns exit code).
+struct Command {
+    std::string usage;
+    std::string summary;
+    std::set<std::string> flags;
+    std::function<int(const Args&)> run;
+};
+
+/// All subcommands by name; each commands/<name>.cpp adds itself with a static Registrar.
+inline std::map<std::string, Command>& registry() {
+    static std::map<std::string, Command> commands;
+    return commands;
+}
+
+struct Registrar {
+    Registrar(const std::string& name, Command command) { registry()[name] = std::move(command); }
+};
+
+} // namespace spvloc::cli
