@@ -3,3 +3,4 @@
 #pragma once
 
 #include <spvloc/core.hpp>
+#include <spvloc/geometry.hpp>
