@@ -4,3 +4,4 @@
 
 #include <spvloc/core.hpp>
 #include <spvloc/geometry.hpp>
+#include <spvloc/scene.hpp>

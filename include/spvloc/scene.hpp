@@ -1,0 +1,8 @@
+// SPDX-License-Identifier: Apache-2.0
+/// @file Umbrella header of the scene module: types, triangulation, readers, writers, generator.
+#pragma once
+
+#include <spvloc/scene/builder.hpp>
+#include <spvloc/scene/scene.hpp>
+#include <spvloc/scene/synth.hpp>
+#include <spvloc/scene/triangulate.hpp>

@@ -1,0 +1,67 @@
+// SPDX-License-Identifier: Apache-2.0
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include <doctest/doctest.h>
+
+#include <spvloc/scene.hpp>
+
+using namespace spvloc::scene;
+
+namespace {
+
+double clipped_area(const Polygon& poly) {
+    return polygon_area_m2(poly, true);
+}
+
+} // namespace
+
+TEST_SUITE("scene") {
+    TEST_CASE("scene/triangulate: square with a hole touching the bottom edge") {
+        const Eigen::Vector3d n(0, -1, 0);
+        std::vector<Eigen::Vector3d> outer{{0, 0, 0}, {4, 0, 0}, {4, 0, 2.5}, {0, 0, 2.5}};
+        std::vector<Eigen::Vector3d> door{{1, 0, 0}, {1.9, 0, 0}, {1.9, 0, 2.0}, {1, 0, 2.0}};
+        std::vector<Eigen::Vector3d> window{{2.5, 0, 1}, {3.5, 0, 1}, {3.5, 0, 2}, {2.5, 0, 2}};
+        const auto t = triangulate_planar(outer, {door, window}, n, 0.0, "plane 0");
+        double area = 0;
+        for (const auto& tri : t.triangles) {
+            const auto& a = t.vertices[tri[0]];
+            const Eigen::Vector3d c = (t.vertices[tri[1]] - a).cross(t.vertices[tri[2]] - a);
+            CHECK(c.dot(n) > 0);
+            area += 0.5 * c.norm();
+        }
+        CHECK(area == doctest::Approx(10.0 - 1.8 - 1.0));
+    }
+
+    TEST_CASE("scene/triangulate: mesh area equals polygon area over generated homes") {
+        for (std::uint64_t seed = 0; seed < 120; ++seed) {
+            CAPTURE(seed);
+            const Scene scene = generate_home(seed, {.furnished = seed % 2 == 0});
+            REQUIRE(!scene.rooms.empty());
+            for (std::size_t i = 0; i < scene.polygons.size(); ++i) {
+                TriangleMesh mesh;
+                const Polygon& poly = scene.polygons[i];
+                CAPTURE(i);
+                const auto t =
+                    triangulate_planar(poly.outer, poly.holes, poly.normal, poly.offset_m, "plane");
+                double area = 0;
+                for (const auto& tri : t.triangles) {
+                    const auto& a = t.vertices[tri[0]];
+                    area += 0.5 * (t.vertices[tri[1]] - a).cross(t.vertices[tri[2]] - a).norm();
+                }
+                CHECK(area == doctest::Approx(clipped_area(poly)).epsilon(1e-9));
+            }
+            const SceneMeshes meshes = triangulate(scene);
+            double expected_clipped = 0, expected_unclipped = 0;
+            for (const auto& poly : scene.polygons) {
+                expected_clipped += clipped_area(poly);
+                if (poly.semantic != SemanticClass::door && poly.semantic != SemanticClass::window)
+                    expected_unclipped += polygon_area_m2(poly, false);
+            }
+            CHECK(mesh_area_m2(meshes.clipped) == doctest::Approx(expected_clipped).epsilon(1e-5));
+            CHECK(mesh_area_m2(meshes.unclipped) ==
+                  doctest::Approx(expected_unclipped).epsilon(1e-5));
+        }
+    }
+}
