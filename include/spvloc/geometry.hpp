@@ -4,5 +4,9 @@
 #pragma once
 
 #include <spvloc/geometry/equirect.hpp>
+#include <spvloc/geometry/metrics.hpp>
+#include <spvloc/geometry/perspective_crop.hpp>
+#include <spvloc/geometry/pinhole.hpp>
 #include <spvloc/geometry/pose.hpp>
 #include <spvloc/geometry/quaternion.hpp>
+#include <spvloc/geometry/query_rotation.hpp>

@@ -253,4 +253,9 @@ parse_s3d_camera_pose(std::string_view line, std::string_view source = "camera_p
     return std::atan2(f.x(), f.y());
 }
 
+/// Pitch of the pose in radians, asin(f_z) of the forward axis: positive looking up.
+[[nodiscard]] inline double pitch_rad(const Pose& pose) {
+    return std::asin(std::fmax(-1.0, std::fmin(1.0, pose.forward().z())));
+}
+
 } // namespace spvloc::geometry
