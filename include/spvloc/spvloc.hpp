@@ -5,3 +5,4 @@
 #include <spvloc/core.hpp>
 #include <spvloc/geometry.hpp>
 #include <spvloc/scene.hpp>
+#include <spvloc/render.hpp>

@@ -1,0 +1,569 @@
+// SPDX-License-Identifier: Apache-2.0
+/// @file Photo-like RGB renders of a home, so that synthetic queries look like photographs and
+/// the network has to bridge a domain gap: per-room materials from the scene's appearance
+/// sidecar with procedural textures, skirting boards and door/window frames that the semantic
+/// model lacks, ceiling lamps and window light with soft shadows, ambient occlusion, bright
+/// windows showing an exterior, furniture boxes as occluders, and a camera model with exposure,
+/// white balance and sensor noise. Equirectangular panoramas and perspective views share the
+/// ray-casting core (render::cast_image); shadow and AO rays use the any-hit traversal.
+#pragma once
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <vector>
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include <spvloc/core/parallel.hpp>
+#include <spvloc/geometry/equirect.hpp>
+#include <spvloc/geometry/perspective_crop.hpp>
+#include <spvloc/geometry/pinhole.hpp>
+#include <spvloc/geometry/pose.hpp>
+#include <spvloc/render/raycaster.hpp>
+#include <spvloc/render/scene_renderer.hpp>
+#include <spvloc/scene/scene.hpp>
+#include <spvloc/scene/triangulate.hpp>
+
+namespace spvloc::render {
+
+/// Per-image variation and quality knobs of the photo renderer.
+struct PhotoOptions {
+    std::uint64_t seed = 0;        ///< drives exposure, white balance, noise and light jitter
+    bool furnished = true;         ///< furniture boxes (bbox_3d) as occluders
+    int ao_rays = 1;               ///< ambient-occlusion rays per pixel
+    float ao_radius_m = 0.5f;      ///< occluders farther than this do not darken
+    bool camera_variation = true;  ///< random exposure and white balance from `seed`
+    float noise_sigma_max = 0.02f; ///< sensor noise σ is drawn from [0, this] (display units)
+};
+
+namespace detail {
+
+/// splitmix64 finaliser: a well-mixed 64-bit hash.
+inline std::uint64_t mix64(std::uint64_t x) noexcept {
+    x += 0x9e3779b97f4a7c15ull;
+    x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ull;
+    x = (x ^ (x >> 27)) * 0x94d049bb133111ebull;
+    return x ^ (x >> 31);
+}
+/// Uniform float in [0, 1) from a hash of (a, b, c).
+inline float hash01(std::uint64_t a, std::uint64_t b, std::uint64_t c = 0) noexcept {
+    return float(mix64(a ^ mix64(b ^ mix64(c))) >> 40) * (1.0f / 16777216.0f);
+}
+/// Smooth 2-D value noise in [0, 1] on an integer lattice.
+inline float value_noise(float x, float y, std::uint64_t seed) noexcept {
+    const float fx = std::floor(x), fy = std::floor(y);
+    const auto ix = std::uint64_t(std::int64_t(fx)), iy = std::uint64_t(std::int64_t(fy));
+    const float tx = x - fx, ty = y - fy;
+    const float sx = tx * tx * (3 - 2 * tx), sy = ty * ty * (3 - 2 * ty);
+    const float a = hash01(seed, ix, iy), b = hash01(seed, ix + 1, iy);
+    const float c = hash01(seed, ix, iy + 1), d = hash01(seed, ix + 1, iy + 1);
+    return (a + (b - a) * sx) + ((c + (d - c) * sx) - (a + (b - a) * sx)) * sy;
+}
+/// Two octaves of value noise.
+inline float fbm(float x, float y, std::uint64_t seed) noexcept {
+    return 0.65f * value_noise(x, y, seed) + 0.35f * value_noise(2.1f * x, 2.1f * y, seed + 7);
+}
+
+/// Albedo (sRGB-ish, [0, 1]) of a material at surface coordinates (s, t) in metres.
+inline Eigen::Vector3f material_albedo(const scene::Material& m, float s, float t,
+                                       std::uint64_t seed) {
+    const float scale = std::max(0.02f, m.pattern_scale_m);
+    const Eigen::Vector3f& a = m.albedo;
+    const Eigen::Vector3f& b = m.albedo_secondary;
+    const auto kind = m.kind;
+    if (kind == "wallpaper") {
+        const float f = s / scale - std::floor(s / scale);
+        return (f < 0.5f ? a : b) * (0.97f + 0.06f * value_noise(s * 20, t * 20, seed));
+    }
+    if (kind == "wood") {
+        // Planks of width `scale` along s, staggered board ends every ~1.2 m.
+        const float row = std::floor(t / scale);
+        const float along = s + 0.37f * row;
+        const float board = std::floor(along / 1.2f);
+        const float tint =
+            hash01(seed, std::uint64_t(std::int64_t(row)), std::uint64_t(std::int64_t(board)));
+        const float grain = value_noise(along * 1.5f, t * 60.0f, seed + 3);
+        const float fr = t / scale - row, fa = along / 1.2f - board;
+        const float gap = (fr < 0.03f || fa < 0.004f) ? 0.6f : 1.0f;
+        return (a + (b - a) * tint) * (0.85f + 0.3f * grain) * gap;
+    }
+    if (kind == "tile") {
+        const float fs = s / scale - std::floor(s / scale), ft = t / scale - std::floor(t / scale);
+        const float grout = 0.006f / scale;
+        if (fs < grout || ft < grout)
+            return b;
+        const float tint = hash01(seed, std::uint64_t(std::int64_t(std::floor(s / scale))),
+                                  std::uint64_t(std::int64_t(std::floor(t / scale))));
+        return a * (0.94f + 0.1f * tint);
+    }
+    if (kind == "carpet")
+        return a * (0.8f + 0.35f * value_noise(s * 70, t * 70, seed)) *
+               (0.92f + 0.12f * value_noise(s * 3, t * 3, seed + 1));
+    if (kind == "stone") {
+        const float f = fbm(s / scale, t / scale, seed);
+        return a + (b - a) * f;
+    }
+    if (kind == "plaster")
+        return a * (0.9f + 0.16f * fbm(s * 4, t * 4, seed));
+    return a * (0.97f + 0.05f * fbm(s * 2, t * 2, seed)); // paint
+}
+
+/// The exterior seen through a window along direction d: sky gradient, sun-lit haze, ground.
+inline Eigen::Vector3f exterior_radiance(const Eigen::Vector3f& d, std::uint64_t seed) {
+    const float z = d.z();
+    if (z < -0.02f) { // ground: lawn or paving
+        const float g = 0.8f + 0.4f * value_noise(d.x() / -z * 2, d.y() / -z * 2, seed);
+        return Eigen::Vector3f(0.25f, 0.32f, 0.18f) * g * 2.0f;
+    }
+    // Distant buildings / trees as a band above the horizon.
+    const float lon = std::atan2(d.x(), d.y());
+    const float skyline = 0.08f * value_noise(lon * 6.0f, 0.0f, seed + 11);
+    if (z < skyline)
+        return Eigen::Vector3f(0.35f, 0.38f, 0.33f) * 1.6f;
+    const float h = std::min(1.0f, z);
+    return (Eigen::Vector3f(0.9f, 0.95f, 1.0f) * (1 - h) +
+            Eigen::Vector3f(0.45f, 0.62f, 0.9f) * h) *
+           4.0f;
+}
+
+/// Linear-light camera output to 8-bit sRGB (Reinhard-style shoulder, sRGB gamma).
+inline std::uint8_t encode_srgb(float linear) noexcept {
+    const float x = std::max(0.0f, linear);
+    const float mapped = x / (1.0f + 0.25f * x) * 1.25f; // ≈ identity near 0, soft shoulder
+    const float c =
+        mapped <= 0.0031308f ? 12.92f * mapped : 1.055f * std::pow(mapped, 1.0f / 2.4f) - 0.055f;
+    return std::uint8_t(std::clamp(c * 255.0f + 0.5f, 0.0f, 255.0f));
+}
+
+inline Eigen::Vector3f srgb_to_linear(const Eigen::Vector3f& c) {
+    return c.unaryExpr(
+        [](float v) { return v <= 0.04045f ? v / 12.92f : std::pow((v + 0.055f) / 1.055f, 2.4f); });
+}
+
+} // namespace detail
+
+/// What a triangle of the photo mesh is made of.
+enum class Surface : std::uint8_t { floor, ceiling, wall, door, window, furniture };
+
+/// Photo-like renderer of one scene: builds the furnished and empty meshes (clipped geometry
+/// plus furniture boxes) and their BVHs once; renders are const and thread-safe.
+class PhotoRenderer {
+  public:
+    /// The scene must outlive the renderer. Throws like SceneRenderer.
+    explicit PhotoRenderer(const scene::Scene& scene) : scene_(&scene), semantic_(scene) {
+        scene::TriangleMesh mesh = scene::home_mesh(scene, scene::MeshKind::clipped);
+        base_triangles_ = mesh.triangles.size();
+        for (std::size_t t = 0; t < mesh.triangles.size(); ++t)
+            surface_.push_back(surface_of(mesh.semantic[t]));
+        furniture_.clear();
+        for (std::size_t o = 0; o < scene.objects.size(); ++o)
+            append_box(mesh, scene.objects[o], int(o));
+        room_of_triangle_ = mesh.room;
+        polygon_of_triangle_ = mesh.polygon;
+        furnished_ = std::make_unique<MeshBvh>(mesh);
+        std::vector<std::array<std::uint32_t, 3>> empty_tris(
+            mesh.triangles.begin(), mesh.triangles.begin() + std::ptrdiff_t(base_triangles_));
+        empty_ = std::make_unique<Bvh>(mesh.positions, empty_tris);
+        prepare_lights();
+        prepare_holes();
+    }
+
+    /// RGB equirectangular panorama (width×height, world-axis aligned) from a position inside
+    /// the model. Throws config_error for positions outside the model or a non-positive size.
+    [[nodiscard]] geometry::ImageU8 panorama(const Eigen::Vector3d& position_m, int width = 256,
+                                             int height = 128,
+                                             const PhotoOptions& options = {}) const {
+        const geometry::EquirectRayTable table(width, height);
+        return render(position_m, table.rays(), width, height, options);
+    }
+
+    /// RGB perspective view of a camera at `pose` with intrinsics `camera`.
+    [[nodiscard]] geometry::ImageU8 perspective(const geometry::Pose& pose,
+                                                const geometry::PinholeCamera& camera,
+                                                const PhotoOptions& options = {}) const {
+        return render(pose.position_m(), perspective_rays(pose, camera), camera.width(),
+                      camera.height(), options);
+    }
+
+    /// Renders from a position along unit directions (row-major width×height).
+    [[nodiscard]] geometry::ImageU8 render(const Eigen::Vector3d& position_m,
+                                           std::span<const Eigen::Vector3f> directions, int width,
+                                           int height, const PhotoOptions& options) const {
+        (void)semantic_.room_of(position_m); // throws for positions outside the model
+        const std::size_t n = std::size_t(width) * std::size_t(height);
+        std::vector<Hit> hits(n);
+        const Eigen::Vector3f origin = position_m.cast<float>();
+        const Bvh& bvh = options.furnished ? furnished_->bvh : *empty_;
+        cast_image(bvh, origin, directions, width, height, hits);
+        const Camera cam = camera_response(options);
+        geometry::ImageU8 img{width, height, 3, std::vector<std::uint8_t>(n * 3)};
+        parallel_for(0, height, [&](std::int64_t r) {
+            for (int c = 0; c < width; ++c) {
+                const std::size_t i = std::size_t(r) * std::size_t(width) + std::size_t(c);
+                const Eigen::Vector3f rad = shade(bvh, origin, directions[i], hits[i], i, options);
+                write_pixel(img, i, rad, cam, options.seed);
+            }
+        });
+        return img;
+    }
+
+  private:
+    struct Camera {
+        Eigen::Vector3f gain; ///< exposure × white balance
+        float noise_sigma;
+    };
+    struct PointLight {
+        Eigen::Vector3f position, color;
+        float power;
+    };
+    struct WindowLight {
+        Eigen::Vector3f corner, edge_s, edge_t, normal; ///< rectangle and its room-side normal
+    };
+    struct HoleRect {
+        int polygon;
+        float s0, s1, z0, z1; ///< in the wall's (s, z) coordinates
+        bool door;
+    };
+
+    static Surface surface_of(scene::SemanticClass c) {
+        switch (c) {
+        case scene::SemanticClass::floor:
+            return Surface::floor;
+        case scene::SemanticClass::ceiling:
+            return Surface::ceiling;
+        case scene::SemanticClass::door:
+            return Surface::door;
+        case scene::SemanticClass::window:
+            return Surface::window;
+        default:
+            return Surface::wall;
+        }
+    }
+
+    void append_box(scene::TriangleMesh& mesh, const scene::ObjectBox& box, int index) {
+        const auto base = std::uint32_t(mesh.positions.size());
+        for (int k = 0; k < 8; ++k) {
+            Eigen::Vector3d p = box.centroid_m;
+            for (int a = 0; a < 3; ++a)
+                p +=
+                    ((k >> a) & 1 ? 1.0 : -1.0) * box.half_size_m[a] * box.basis.row(a).transpose();
+            mesh.positions.push_back(p.cast<float>());
+        }
+        static constexpr std::array<std::array<std::uint32_t, 4>, 6> faces{
+            {{0, 2, 6, 4}, {1, 5, 7, 3}, {0, 4, 5, 1}, {2, 3, 7, 6}, {0, 1, 3, 2}, {4, 6, 7, 5}}};
+        const int room = scene::room_at(*scene_, box.centroid_m.x(), box.centroid_m.y());
+        for (const auto& f : faces)
+            for (const auto& tri : {std::array<std::uint32_t, 3>{f[0], f[1], f[2]},
+                                    std::array<std::uint32_t, 3>{f[0], f[2], f[3]}}) {
+                mesh.triangles.push_back({base + tri[0], base + tri[1], base + tri[2]});
+                mesh.semantic.push_back(scene::SemanticClass::void_);
+                mesh.room.push_back(room);
+                mesh.polygon.push_back(-1);
+                surface_.push_back(Surface::furniture);
+                furniture_.push_back(index);
+            }
+    }
+
+    /// Lamps from the sidecar, or one ceiling lamp per room when it has none; windows as area
+    /// lights of the rooms listing them.
+    void prepare_lights() {
+        const scene::Scene& s = *scene_;
+        lamps_.assign(s.rooms.size(), {});
+        windows_.assign(s.rooms.size(), {});
+        for (const auto& l : s.appearance.lights)
+            if (l.room >= 0 && std::size_t(l.room) < s.rooms.size())
+                lamps_[std::size_t(l.room)].push_back(
+                    {l.position_m.cast<float>(), l.color, std::max(0.0f, l.intensity)});
+        for (std::size_t r = 0; r < s.rooms.size(); ++r) {
+            float top = -1e30f, bottom = 1e30f;
+            Eigen::Vector2d centre = Eigen::Vector2d::Zero();
+            for (const auto& p : s.rooms[r].floor_xy)
+                centre += p;
+            if (!s.rooms[r].floor_xy.empty())
+                centre /= double(s.rooms[r].floor_xy.size());
+            for (int pi : s.rooms[r].polygon_indices) {
+                const scene::Polygon& poly = s.polygons[std::size_t(pi)];
+                for (const auto& p : poly.outer) {
+                    top = std::max(top, float(p.z()));
+                    bottom = std::min(bottom, float(p.z()));
+                }
+                if (poly.semantic == scene::SemanticClass::window && poly.outer.size() >= 3) {
+                    Eigen::Vector3d lo = poly.outer[0], hi = poly.outer[0];
+                    for (const auto& p : poly.outer) {
+                        lo = lo.cwiseMin(p);
+                        hi = hi.cwiseMax(p);
+                    }
+                    const Eigen::Vector3d n = poly.normal.normalized();
+                    WindowLight w;
+                    w.corner = Eigen::Vector3d(lo.x(), lo.y(), lo.z()).cast<float>();
+                    w.edge_s = (hi - lo).cwiseProduct(Eigen::Vector3d(1, 1, 0)).cast<float>();
+                    w.edge_t = Eigen::Vector3f(0, 0, float(hi.z() - lo.z()));
+                    // Room side: towards the room centre.
+                    Eigen::Vector3d c3(centre.x(), centre.y(), lo.z());
+                    w.normal = (n.dot(c3 - lo) >= 0 ? n : Eigen::Vector3d(-n)).cast<float>();
+                    windows_[r].push_back(w);
+                }
+            }
+            if (lamps_[r].empty() && top > bottom)
+                lamps_[r].push_back(
+                    {Eigen::Vector3f(float(centre.x()), float(centre.y()), top - 0.25f),
+                     Eigen::Vector3f(1.0f, 0.93f, 0.82f), 1.0f});
+            floor_z_.push_back(bottom);
+            ceiling_z_.push_back(top);
+        }
+    }
+
+    /// Door/window holes of every wall, in the wall's (s, z) coordinates, for frames.
+    void prepare_holes() {
+        const scene::Scene& s = *scene_;
+        holes_.assign(s.polygons.size(), {});
+        for (std::size_t pi = 0; pi < s.polygons.size(); ++pi) {
+            const scene::Polygon& poly = s.polygons[pi];
+            const Eigen::Vector3d horiz = wall_axis(poly.normal);
+            const auto rect = [&](const std::vector<Eigen::Vector3d>& loop, bool door) {
+                HoleRect h{int(pi), 1e30f, -1e30f, 1e30f, -1e30f, door};
+                for (const auto& p : loop) {
+                    h.s0 = std::min(h.s0, float(horiz.dot(p)));
+                    h.s1 = std::max(h.s1, float(horiz.dot(p)));
+                    h.z0 = std::min(h.z0, float(p.z()));
+                    h.z1 = std::max(h.z1, float(p.z()));
+                }
+                return h;
+            };
+            if (poly.semantic == scene::SemanticClass::door ||
+                poly.semantic == scene::SemanticClass::window) {
+                holes_[pi].push_back(rect(poly.outer, poly.semantic == scene::SemanticClass::door));
+                continue;
+            }
+            for (std::size_t h = 0; h < poly.holes.size(); ++h) {
+                const int fill = h < poly.hole_fill.size() ? poly.hole_fill[h] : -1;
+                const bool door = fill < 0 || s.polygons[std::size_t(fill)].semantic ==
+                                                  scene::SemanticClass::door;
+                holes_[pi].push_back(rect(poly.holes[h], door));
+            }
+        }
+    }
+
+    static Eigen::Vector3d wall_axis(const Eigen::Vector3d& normal) {
+        const Eigen::Vector3d h = Eigen::Vector3d::UnitZ().cross(normal);
+        return h.norm() > 1e-6 ? Eigen::Vector3d(h.normalized()) : Eigen::Vector3d::UnitX();
+    }
+
+    Camera camera_response(const PhotoOptions& o) const {
+        Camera cam{Eigen::Vector3f::Ones(), 0.5f * o.noise_sigma_max};
+        if (o.camera_variation) {
+            const float ev = -0.8f + 1.6f * detail::hash01(o.seed, 1);
+            const float temp = -1.0f + 2.0f * detail::hash01(o.seed, 2); // warm..cool
+            const float tint = -1.0f + 2.0f * detail::hash01(o.seed, 3);
+            cam.gain = std::exp2(ev) * Eigen::Vector3f(1.0f + 0.12f * temp, 1.0f + 0.04f * tint,
+                                                       1.0f - 0.12f * temp);
+            cam.noise_sigma = o.noise_sigma_max * detail::hash01(o.seed, 4);
+        }
+        return cam;
+    }
+
+    static void write_pixel(geometry::ImageU8& img, std::size_t i, const Eigen::Vector3f& rad,
+                            const Camera& cam, std::uint64_t seed) {
+        for (int ch = 0; ch < 3; ++ch) {
+            // Gaussian-ish noise from the sum of two uniforms (triangular, σ-scaled).
+            const float u = detail::hash01(seed, i, std::uint64_t(ch) + 100) +
+                            detail::hash01(seed, i, std::uint64_t(ch) + 200) - 1.0f;
+            const float v = rad[ch] * cam.gain[ch];
+            const std::uint8_t enc = detail::encode_srgb(v);
+            img.pixels[3 * i + std::size_t(ch)] = std::uint8_t(
+                std::clamp(float(enc) + 255.0f * cam.noise_sigma * 2.45f * u, 0.0f, 255.0f));
+        }
+    }
+
+    /// Material of a triangle: the room's wall/floor/ceiling, the home's door, or a furniture
+    /// colour; surface coordinates (s, t) for its pattern.
+    Eigen::Vector3f albedo(std::uint32_t tri, const Eigen::Vector3f& p,
+                           const Eigen::Vector3f& n) const {
+        const Surface surf = surface_[tri];
+        const scene::Appearance& app = scene_->appearance;
+        const int room = room_of_triangle_[tri];
+        const int room_id = room >= 0 ? scene_->rooms[std::size_t(room)].id : -1;
+        const std::uint64_t seed = std::uint64_t(room_id + 17) * 131u;
+        if (surf == Surface::furniture) {
+            const int f = furniture_[tri - base_triangles_];
+            const float h = detail::hash01(std::uint64_t(f), 77);
+            static const std::array<Eigen::Vector3f, 6> palette{
+                Eigen::Vector3f(0.45f, 0.3f, 0.2f),   Eigen::Vector3f(0.62f, 0.6f, 0.56f),
+                Eigen::Vector3f(0.25f, 0.28f, 0.35f), Eigen::Vector3f(0.7f, 0.62f, 0.5f),
+                Eigen::Vector3f(0.35f, 0.42f, 0.3f),  Eigen::Vector3f(0.15f, 0.14f, 0.14f)};
+            const Eigen::Vector3f base = palette[std::size_t(h * 6) % 6];
+            const float s = std::abs(n.x()) > 0.5f ? p.y() : p.x();
+            const float t = std::abs(n.z()) > 0.5f ? p.y() : p.z();
+            return base * (0.85f + 0.3f * detail::value_noise(s * 30, t * 30, std::uint64_t(f)));
+        }
+        const scene::RoomAppearance ra = app.for_room(room_id);
+        if (surf == Surface::floor)
+            return detail::material_albedo(ra.floor, p.x(), p.y(), seed);
+        if (surf == Surface::ceiling)
+            return detail::material_albedo(ra.ceiling, p.x(), p.y(), seed + 1);
+        const Eigen::Vector3d axis = wall_axis(n.cast<double>());
+        const float s = float(axis.dot(p.cast<double>()));
+        if (surf == Surface::door)
+            return detail::material_albedo(app.door, p.z(), s, seed + 2);
+        return detail::material_albedo(ra.wall, s, p.z(), seed + 3);
+    }
+
+    /// Distance (metres, in the wall plane) from p to the nearest door/window rectangle of the
+    /// polygon, negative inside it; sets `door` for the nearest.
+    float hole_distance(int polygon, const Eigen::Vector3f& p, const Eigen::Vector3f& n, bool& door,
+                        const HoleRect*& nearest) const {
+        float best = 1e30f;
+        nearest = nullptr;
+        if (polygon < 0)
+            return best;
+        const Eigen::Vector3d axis = wall_axis(n.cast<double>());
+        const float s = float(axis.dot(p.cast<double>()));
+        for (const HoleRect& h : holes_[std::size_t(polygon)]) {
+            // Signed distance to the rectangle, with either orientation of the axis.
+            const float hs0 = std::min(h.s0, h.s1), hs1 = std::max(h.s0, h.s1);
+            const float ds = std::max(hs0 - s, s - hs1), dz = std::max(h.z0 - p.z(), p.z() - h.z1);
+            const float d = (ds > 0 || dz > 0) ? std::sqrt(std::max(ds, 0.0f) * std::max(ds, 0.0f) +
+                                                           std::max(dz, 0.0f) * std::max(dz, 0.0f))
+                                               : std::max(ds, dz);
+            if (std::abs(d) < std::abs(best)) {
+                best = d;
+                door = h.door;
+                nearest = &h;
+            }
+        }
+        return best;
+    }
+
+    /// Linear radiance arriving along one camera ray.
+    Eigen::Vector3f shade(const Bvh& bvh, const Eigen::Vector3f& origin, const Eigen::Vector3f& dir,
+                          const Hit& hit, std::size_t pixel, const PhotoOptions& o) const {
+        if (!hit.valid())
+            return detail::exterior_radiance(dir, 5);
+        const std::uint32_t tri = hit.triangle;
+        const Eigen::Vector3f p = origin + hit.distance * dir;
+        const auto& t = furnished_->mesh.triangles[tri];
+        const auto& pos = furnished_->mesh.positions;
+        Eigen::Vector3f n = (pos[t[1]] - pos[t[0]]).cross(pos[t[2]] - pos[t[0]]).normalized();
+        if (n.dot(dir) > 0)
+            n = -n;
+        const Surface surf = surface_[tri];
+        const int polygon = polygon_of_triangle_[tri];
+        int room = room_of_triangle_[tri];
+        if (room < 0) { // doors and windows belong to no room: light them from the camera side
+            const Eigen::Vector3f q = p + 0.05f * n;
+            room = scene::room_at(*scene_, q.x(), q.y());
+        }
+        Eigen::Vector3f alb = albedo(tri, p, n);
+        // Skirting boards, door frames and window frames/mullions: not in the semantic model.
+        bool door = false;
+        const HoleRect* near = nullptr;
+        if (surf == Surface::wall && room >= 0 && p.z() < floor_z_[std::size_t(room)] + 0.09f) {
+            alb = Eigen::Vector3f(0.85f, 0.84f, 0.8f);
+        } else if (surf == Surface::wall || surf == Surface::door) {
+            const float d = hole_distance(polygon, p, n, door, near);
+            if ((surf == Surface::wall && d > 0 && d < 0.06f) ||
+                (surf == Surface::door && d > -0.05f))
+                alb = Eigen::Vector3f(0.9f, 0.88f, 0.84f) * (surf == Surface::door ? 0.92f : 1.0f);
+            if (surf == Surface::door && near) { // a handle 0.12 m from one side, 1 m high
+                const float s = float(wall_axis(n.cast<double>()).dot(p.cast<double>()));
+                const float hs = std::max(near->s0, near->s1) - 0.12f;
+                if (std::abs(p.z() - (near->z0 + 1.0f)) < 0.025f && std::abs(s - hs) < 0.06f)
+                    alb = Eigen::Vector3f(0.2f, 0.2f, 0.22f);
+            }
+        } else if (surf == Surface::window) {
+            const float d = hole_distance(polygon, p, n, door, near);
+            bool frame = d > -0.05f;
+            if (near) {
+                const Eigen::Vector3d axis = wall_axis(n.cast<double>());
+                const float s = float(axis.dot(p.cast<double>()));
+                const float sm = 0.5f * (near->s0 + near->s1), zm = 0.5f * (near->z0 + near->z1);
+                frame |= std::abs(s - sm) < 0.025f || std::abs(p.z() - zm) < 0.02f;
+            }
+            if (!frame) // glass: the bright exterior, slightly tinted
+                return detail::exterior_radiance(dir, 5) * 0.9f;
+            alb = Eigen::Vector3f(0.92f, 0.92f, 0.9f);
+        }
+        // Ceiling lamp fixtures glow.
+        if (surf == Surface::ceiling && room >= 0)
+            for (const PointLight& l : lamps_[std::size_t(room)])
+                if ((p.head<2>() - l.position.head<2>()).norm() < 0.18f)
+                    return Eigen::Vector3f(6.0f, 5.6f, 5.0f) * l.power;
+        const Eigen::Vector3f lin = detail::srgb_to_linear(alb);
+        const Eigen::Vector3f p_off = p + 2e-3f * n;
+        Eigen::Vector3f light = Eigen::Vector3f::Zero();
+        const std::uint64_t seed = o.seed * 0x9e37u + 1;
+        // Ambient (bounce light) with ambient occlusion.
+        float ao = 1.0f;
+        if (o.ao_rays > 0) {
+            int blocked = 0;
+            const Eigen::Vector3f a =
+                std::abs(n.x()) < 0.9f ? Eigen::Vector3f::UnitX() : Eigen::Vector3f::UnitY();
+            const Eigen::Vector3f tx = n.cross(a).normalized(), ty = n.cross(tx);
+            for (int k = 0; k < o.ao_rays; ++k) {
+                const float u1 = detail::hash01(seed, pixel, 10 + std::uint64_t(k));
+                const float u2 = detail::hash01(seed, pixel, 20 + std::uint64_t(k));
+                const float rr = std::sqrt(u1), phi = 2.0f * float(pi) * u2;
+                const Eigen::Vector3f d = rr * std::cos(phi) * tx + rr * std::sin(phi) * ty +
+                                          std::sqrt(std::max(0.0f, 1 - u1)) * n;
+                blocked += bvh.occluded({p_off, d, 0.0f, o.ao_radius_m});
+            }
+            ao = 1.0f - 0.8f * float(blocked) / float(o.ao_rays);
+        }
+        light += Eigen::Vector3f(0.2f, 0.2f, 0.21f) * ao;
+        if (room >= 0) {
+            for (const PointLight& l : lamps_[std::size_t(room)]) {
+                // Soft shadows: jitter the lamp over a 0.3 m disc per pixel.
+                const float j1 = detail::hash01(seed, pixel, 31) - 0.5f;
+                const float j2 = detail::hash01(seed, pixel, 32) - 0.5f;
+                const Eigen::Vector3f lp = l.position + Eigen::Vector3f(0.3f * j1, 0.3f * j2, 0);
+                Eigen::Vector3f to = lp - p_off;
+                const float dist = to.norm();
+                to /= dist;
+                const float cosine = n.dot(to);
+                if (cosine <= 0)
+                    continue;
+                if (bvh.occluded({p_off, to, 0.0f, dist - 0.05f}))
+                    continue;
+                light += l.color * (1.6f * l.power * cosine / (0.6f + dist * dist));
+            }
+            for (const WindowLight& w : windows_[std::size_t(room)]) {
+                const float u1 = detail::hash01(seed, pixel, 41);
+                const float u2 = detail::hash01(seed, pixel, 42);
+                const Eigen::Vector3f lp = w.corner + u1 * w.edge_s + u2 * w.edge_t;
+                Eigen::Vector3f to = lp - p_off;
+                const float dist = to.norm();
+                to /= dist;
+                const float cosine = n.dot(to), emit = -w.normal.dot(to);
+                if (cosine <= 0 || emit <= 0)
+                    continue;
+                // The window itself is in the mesh: stop just before it.
+                if (bvh.occluded({p_off, to, 0.0f, dist - 0.05f}))
+                    continue;
+                const float area = w.edge_s.norm() * w.edge_t.norm();
+                light += Eigen::Vector3f(1.0f, 1.0f, 1.05f) *
+                         (1.5f * area * cosine * emit / (0.3f + dist * dist));
+            }
+        }
+        return lin.cwiseProduct(light);
+    }
+
+    const scene::Scene* scene_;
+    SceneRenderer semantic_;
+    std::unique_ptr<MeshBvh> furnished_;
+    std::unique_ptr<Bvh> empty_;
+    std::size_t base_triangles_ = 0;
+    std::vector<Surface> surface_;
+    std::vector<int> furniture_;
+    std::vector<std::int32_t> room_of_triangle_, polygon_of_triangle_;
+    std::vector<std::vector<PointLight>> lamps_;
+    std::vector<std::vector<WindowLight>> windows_;
+    std::vector<float> floor_z_, ceiling_z_;
+    std::vector<std::vector<HoleRect>> holes_;
+};
+
+} // namespace spvloc::render

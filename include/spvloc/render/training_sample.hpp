@@ -1,0 +1,440 @@
+// SPDX-License-Identifier: Apache-2.0
+/// @file Training-sample synthesis (reference section 5, `Structured3DPlans_Perspective`) on
+/// procedurally generated homes: a photo-like query with its decoder targets, near and far
+/// reference panoramas, viewport masks and boxes, and the pose targets, a whole batch per call.
+///
+/// Deterministic: a sample depends only on its home seed, the batch seed and its index in the
+/// batch, never on the thread count. Random numbers come from scene::SynthRng.
+#pragma once
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <exception>
+#include <map>
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include <spvloc/core/error.hpp>
+#include <spvloc/core/parallel.hpp>
+#include <spvloc/core/units.hpp>
+#include <spvloc/geometry/pinhole.hpp>
+#include <spvloc/geometry/pose.hpp>
+#include <spvloc/geometry/query_rotation.hpp>
+#include <spvloc/render/photo.hpp>
+#include <spvloc/render/scene_renderer.hpp>
+#include <spvloc/render/viewport.hpp>
+#include <spvloc/scene/scene.hpp>
+#include <spvloc/scene/synth.hpp>
+
+namespace spvloc::render {
+
+/// Settings of the sample synthesis; defaults are the reference's training settings with the
+/// mini model's query size.
+struct TrainingSampleOptions {
+    int query_size = 128;    ///< square query image edge, pixels
+    int pano_height = 128;   ///< reference panorama rows
+    int pano_width = 256;    ///< reference panorama columns
+    double fov_min_deg = 45; ///< full horizontal FoV, uniform in [min, max]
+    double fov_max_deg = 135;
+    int pitch_range_deg = 10; ///< pitch = randint(−range, range): integers in [−range, range)
+    int roll_range_deg = 10;  ///< roll likewise
+    bool valid_yaw = true;    ///< the reference's FILTER_VALID_YAW rule; else yaw = randint(±180)
+    geometry::RollAxis roll_axis = geometry::RollAxis::corrected;
+    double furnished_prob = 0.5; ///< probability that the query photo shows furniture
+    double capture_min_m = 1.2;  ///< query (capture) height range, absolute z
+    double capture_max_m = 1.8;
+    double wall_margin_m = 0.3; ///< query positions keep this distance to the room outline
+    int near_samples = 4;       ///< references around the query, same room
+    int far_samples = 1;        ///< references ≥ far_min_distance_m away, any room
+    Eigen::Vector3d near_offsets_m{1.4, 1.4, 0.3}; ///< half extents of the near-sample box
+    double far_min_distance_m = 1.4;
+    double far_border_m = 0.25;   ///< far samples avoid this border of the scene bounds
+    int placement_attempts = 100; ///< tries per reference position before the fallback
+    bool filter = true;           ///< the reference's batch filter (FILTER_PANO_SAMPLES)
+    int filter_attempts = 10;     ///< query re-draws before the last one is kept anyway
+    PhotoOptions photo;           ///< photo quality knobs; seed and furnished are set per sample
+};
+
+/// One reference panorama of a sample.
+struct TrainingReference {
+    Eigen::Vector3d position_m = Eigen::Vector3d::Zero();
+    int room = -1;                      ///< room index of the panorama
+    bool near = true;                   ///< near samples enter the pose loss, far ones do not
+    std::vector<std::uint8_t> semantic; ///< pano_height × pano_width class ids, own room only
+    Viewport viewport;                  ///< mask (0/1) and seam-aware box of the query's view
+    Eigen::Vector3d delta_t_m = Eigen::Vector3d::Zero(); ///< query − panorama, world axes
+};
+
+/// One query with its references and targets.
+struct TrainingSample {
+    std::uint64_t home_seed = 0;
+    int room = -1;              ///< room index of the query
+    bool furnished = false;     ///< whether the photo shows furniture
+    bool passed_filter = true;  ///< false when filter_attempts ran out
+    double fov_rad = 0.0;       ///< full horizontal FoV
+    geometry::YawPitchRoll ypr; ///< the drawn angles (radians; integer degrees)
+    geometry::Pose pose;        ///< world_from_camera, OpenCV axes
+    Eigen::Vector3d log_q = Eigen::Vector3d::Zero(); ///< network rotation target
+    geometry::ImageU8 rgb;                           ///< query photo, query_size², RGB
+    std::vector<std::uint8_t> semantic;  ///< query semantics (query room only), row-major
+    std::vector<Eigen::Vector3f> normal; ///< camera-frame normals [right, up, forward], 0 if none
+    std::vector<TrainingReference> references; ///< near samples first, then far ones
+};
+
+/// A generated home with its renderers (built once, used by many samples; thread-safe).
+class TrainingHome {
+  public:
+    /// Generates the furnished home of `seed` (furniture only shows in furnished photos) and
+    /// builds its renderers. Throws what scene::generate_home and the renderers throw.
+    explicit TrainingHome(std::uint64_t seed)
+        : seed_(seed),
+          scene_(std::make_unique<scene::Scene>(scene::generate_home(seed, {true, 1, 10}))),
+          semantic_(std::make_unique<SceneRenderer>(*scene_)),
+          photo_(std::make_unique<PhotoRenderer>(*scene_)), bounds_(scene::scene_bounds(*scene_)) {
+        for (int r = 0; r < int(scene_->rooms.size()); ++r)
+            if (scene::room_floor_area_m2(*scene_, r) > 0.5)
+                rooms_.push_back(r);
+        if (rooms_.empty())
+            throw config_error("training home " + std::to_string(seed) + ": no room with a floor");
+    }
+
+    [[nodiscard]] std::uint64_t seed() const noexcept { return seed_; }
+    [[nodiscard]] const scene::Scene& scene() const noexcept { return *scene_; }
+    [[nodiscard]] const SceneRenderer& renderer() const noexcept { return *semantic_; }
+    [[nodiscard]] const PhotoRenderer& photo() const noexcept { return *photo_; }
+    [[nodiscard]] const scene::Bounds& bounds() const noexcept { return bounds_; }
+    /// Rooms with a usable floor (index into scene().rooms).
+    [[nodiscard]] const std::vector<int>& rooms() const noexcept { return rooms_; }
+
+  private:
+    std::uint64_t seed_;
+    std::unique_ptr<scene::Scene> scene_;
+    std::unique_ptr<SceneRenderer> semantic_;
+    std::unique_ptr<PhotoRenderer> photo_;
+    scene::Bounds bounds_;
+    std::vector<int> rooms_;
+};
+
+/// Fractions of each class 0..5 among the pixels of a semantic image.
+[[nodiscard]] inline std::array<double, scene::semantic_class_count>
+class_fractions(std::span<const std::uint8_t> semantic) {
+    std::array<double, scene::semantic_class_count> f{};
+    for (std::uint8_t c : semantic)
+        f[std::min<std::size_t>(c, f.size() - 1)] += 1.0;
+    for (double& v : f)
+        v /= double(std::max<std::size_t>(semantic.size(), 1));
+    return f;
+}
+
+/// The reference's batch filter on the query semantics: void < 5 %, at least 3 of the classes
+/// 1..5 above 0.2 %, door < 70 % and window < 70 %.
+[[nodiscard]] inline bool passes_sample_filter(std::span<const std::uint8_t> semantic) {
+    const auto f = class_fractions(semantic);
+    int present = 0;
+    for (std::size_t c = 1; c < f.size(); ++c)
+        present += f[c] > 0.002 ? 1 : 0;
+    return f[0] < 0.05 && present >= 3 && f[4] < 0.7 && f[5] < 0.7;
+}
+
+/// The reference's valid-yaw rule: from a 32×16 depth panorama of the room at `position_m`,
+/// take row 7 (≈5.6° above the horizon), nearest-resample to 360 columns, clip to [0.1, 10] m,
+/// and draw a yaw uniformly among the columns farther than the mean; column j is yaw j − 180°.
+[[nodiscard]] inline double valid_yaw_deg(const SceneRenderer& renderer,
+                                          const Eigen::Vector3d& position_m, scene::SynthRng& rng) {
+    constexpr int w = 32, h = 16, row = 7, columns = 360;
+    const GBuffer g = renderer.panorama(position_m, w, h, Extent::room, {false, true, false});
+    std::array<double, columns> d{};
+    double mean = 0.0;
+    for (int j = 0; j < columns; ++j) {
+        const int c = j * w / columns; // cv2 INTER_NEAREST: floor(j · w / 360)
+        const double v = g.depth_m[std::size_t(row) * w + std::size_t(c)];
+        d[std::size_t(j)] = std::clamp(v > 0.0 ? v : 10.0, 0.1, 10.0);
+        mean += d[std::size_t(j)] / columns;
+    }
+    std::vector<int> valid;
+    for (int j = 0; j < columns; ++j)
+        if (d[std::size_t(j)] > mean)
+            valid.push_back(j);
+    if (valid.empty())
+        return double(rng.integer(-180, 179));
+    return double(rng.pick(valid) - 180);
+}
+
+namespace training_detail {
+
+/// randint(−range, range) as numpy: integers in [−range, range − 1] (0 when range is 0).
+inline int randint_symmetric(scene::SynthRng& rng, int range) {
+    return range > 0 ? rng.integer(-range, range - 1) : 0;
+}
+
+/// A position in `room` at least `margin` inside its outline (checked at the 4 axis offsets).
+inline bool pick_position_in_room(const TrainingHome& home, int room, double margin,
+                                  scene::SynthRng& rng, int attempts, Eigen::Vector2d& out) {
+    const auto& floor = home.scene().rooms[std::size_t(room)].floor_xy;
+    Eigen::Vector2d lo = Eigen::Vector2d::Constant(1e30), hi = Eigen::Vector2d::Constant(-1e30);
+    for (const auto& p : floor) {
+        lo = lo.cwiseMin(p);
+        hi = hi.cwiseMax(p);
+    }
+    if (floor.empty())
+        return false;
+    for (int a = 0; a < attempts; ++a) {
+        const double x = rng.uniform(lo.x(), hi.x()); // draws sequenced for determinism
+        const Eigen::Vector2d p(x, rng.uniform(lo.y(), hi.y()));
+        bool ok = scene::room_at(home.scene(), p.x(), p.y()) == room;
+        for (const Eigen::Vector2d off : {Eigen::Vector2d(margin, 0), Eigen::Vector2d(-margin, 0),
+                                          Eigen::Vector2d(0, margin), Eigen::Vector2d(0, -margin)})
+            ok = ok && scene::room_at(home.scene(), p.x() + off.x(), p.y() + off.y()) == room;
+        if (ok) {
+            out = p;
+            return true;
+        }
+    }
+    return false;
+}
+
+/// World normals to the camera frame the layout decoder learns: [right, up, forward].
+inline std::vector<Eigen::Vector3f> camera_normals(const std::vector<Eigen::Vector3f>& world,
+                                                   const geometry::Pose& pose) {
+    const Eigen::Matrix3f to_cam = pose.rotation().transpose().cast<float>();
+    std::vector<Eigen::Vector3f> out(world.size(), Eigen::Vector3f::Zero());
+    for (std::size_t i = 0; i < world.size(); ++i) {
+        if (world[i].squaredNorm() == 0.0f)
+            continue;
+        const Eigen::Vector3f n = to_cam * world[i]; // OpenCV: right, down, forward
+        out[i] = {n.x(), -n.y(), n.z()};
+    }
+    return out;
+}
+
+inline bool inside_height(const TrainingHome& home, double z) {
+    return z > home.bounds().min_m.z() + 1e-3 && z < home.bounds().max_m.z() - 1e-3;
+}
+
+} // namespace training_detail
+
+/// Synthesises one training sample in `home`, drawing everything from `rng`.
+[[nodiscard]] inline TrainingSample make_training_sample(const TrainingHome& home,
+                                                         scene::SynthRng& rng,
+                                                         const TrainingSampleOptions& o) {
+    using namespace training_detail;
+    if (o.query_size <= 0 || o.pano_height <= 0 || o.pano_width <= 0)
+        throw config_error("training sample: query_size, pano_height and pano_width must be "
+                           "positive");
+    if (!(o.fov_min_deg > 0.0 && o.fov_max_deg < 180.0 && o.fov_min_deg <= o.fov_max_deg))
+        throw config_error("training sample: FoV range [" + std::to_string(o.fov_min_deg) + ", " +
+                           std::to_string(o.fov_max_deg) + "] deg must lie in (0, 180)");
+    TrainingSample s;
+    s.home_seed = home.seed();
+    const SceneRenderer& renderer = home.renderer();
+    const int attempts = o.filter ? std::max(1, o.filter_attempts) : 1;
+    for (int attempt = 0; attempt < attempts; ++attempt) {
+        // Capture position: a random usable room, a random point away from its walls.
+        int room = rng.pick(home.rooms());
+        Eigen::Vector2d xy;
+        if (!pick_position_in_room(home, room, o.wall_margin_m, rng, o.placement_attempts, xy) &&
+            !pick_position_in_room(home, room, 0.0, rng, o.placement_attempts, xy))
+            continue;
+        const double z = std::clamp(rng.uniform(o.capture_min_m, o.capture_max_m),
+                                    home.bounds().min_m.z() + 0.05, home.bounds().max_m.z() - 0.05);
+        const Eigen::Vector3d position(xy.x(), xy.y(), z);
+        const double yaw_deg = o.valid_yaw ? valid_yaw_deg(renderer, position, rng)
+                                           : double(randint_symmetric(rng, 180));
+        s.ypr = {deg_to_rad(yaw_deg), deg_to_rad(double(randint_symmetric(rng, o.pitch_range_deg))),
+                 deg_to_rad(double(randint_symmetric(rng, o.roll_range_deg)))};
+        s.fov_rad = deg_to_rad(rng.uniform(o.fov_min_deg, o.fov_max_deg));
+        s.pose = geometry::query_pose(position, s.ypr, o.roll_axis);
+        s.room = room;
+        const auto camera =
+            geometry::PinholeCamera::from_fov(s.fov_rad, o.query_size, o.query_size);
+        GBuffer g = renderer.perspective(s.pose, camera, Extent::room, {true, false, true});
+        s.semantic = std::move(g.semantic);
+        s.normal = camera_normals(g.normal, s.pose);
+        s.passed_filter = passes_sample_filter(s.semantic);
+        if (s.passed_filter)
+            break;
+    }
+    if (s.room < 0)
+        throw config_error("training home " + std::to_string(home.seed()) +
+                           ": no query position found in any room");
+    s.log_q = geometry::network_rotation_target(s.pose);
+    s.furnished = rng.chance(o.furnished_prob);
+    const auto camera = geometry::PinholeCamera::from_fov(s.fov_rad, o.query_size, o.query_size);
+    PhotoOptions photo = o.photo;
+    photo.seed = std::uint64_t(rng.unit() * 0x1.0p53);
+    photo.furnished = s.furnished;
+    s.rgb = home.photo().perspective(s.pose, camera, photo);
+
+    // Reference positions: near ones in a box around the query, same room; far ones anywhere.
+    const Eigen::Vector3d q = s.pose.position_m();
+    std::vector<std::pair<Eigen::Vector3d, bool>> refs;
+    for (int k = 0; k < o.near_samples; ++k) {
+        Eigen::Vector3d p = q;
+        for (int a = 0; a < o.placement_attempts; ++a) {
+            Eigen::Vector3d u;
+            for (int d = 0; d < 3; ++d)
+                u[d] = rng.uniform(-1.0, 1.0);
+            const Eigen::Vector3d c = q + u.cwiseProduct(o.near_offsets_m);
+            if (scene::room_at(home.scene(), c.x(), c.y()) == s.room &&
+                inside_height(home, c.z())) {
+                p = c;
+                break;
+            }
+        }
+        refs.emplace_back(p, true);
+    }
+    const auto& b = home.bounds();
+    for (int k = 0; k < o.far_samples; ++k) {
+        Eigen::Vector3d best = q;
+        double best_d = -1.0;
+        for (int a = 0; a < o.placement_attempts; ++a) {
+            const double x =
+                rng.uniform(b.min_m.x() + o.far_border_m, b.max_m.x() - o.far_border_m);
+            const Eigen::Vector3d c(
+                x, rng.uniform(b.min_m.y() + o.far_border_m, b.max_m.y() - o.far_border_m), q.z());
+            if (scene::room_at(home.scene(), c.x(), c.y()) < 0)
+                continue;
+            const double d = (c - q).norm();
+            if (d > best_d) {
+                best = c;
+                best_d = d;
+            }
+            if (d >= o.far_min_distance_m)
+                break;
+        }
+        refs.emplace_back(best, false);
+    }
+    ViewportOptions vo;
+    vo.width = o.pano_width;
+    vo.height = o.pano_height;
+    for (const auto& [p, near] : refs) {
+        TrainingReference r;
+        r.position_m = p;
+        r.near = near;
+        r.room = renderer.room_of(p);
+        r.semantic = renderer.panorama(p, o.pano_width, o.pano_height).semantic;
+        r.viewport = viewport_truth(renderer, s.pose, camera, p, vo);
+        r.delta_t_m = q - p;
+        s.references.push_back(std::move(r));
+    }
+    return s;
+}
+
+/// A batch in flat row-major arrays (what the Python binding hands to numpy). B queries,
+/// K = near + far references each, S = query size, H×W = panorama size.
+struct TrainingBatch {
+    int batch = 0, references = 0, query_size = 0, pano_height = 0, pano_width = 0;
+    std::vector<std::uint8_t> query_rgb;      ///< B×S×S×3
+    std::vector<std::uint8_t> query_semantic; ///< B×S×S
+    std::vector<float> query_normal;          ///< B×S×S×3, [right, up, forward]
+    std::vector<float> fov_rad;               ///< B
+    std::vector<float> query_position_m;      ///< B×3
+    std::vector<float> query_rotation;        ///< B×3×3 world_from_camera (OpenCV), row-major
+    std::vector<float> ypr_deg;               ///< B×3 yaw, pitch, roll
+    std::vector<float> log_q;                 ///< B×3
+    std::vector<std::int32_t> query_room;     ///< B
+    std::vector<std::uint8_t> furnished;      ///< B
+    std::vector<std::uint8_t> passed_filter;  ///< B
+    std::vector<std::int64_t> home_seed;      ///< B
+    std::vector<std::uint8_t> pano_semantic;  ///< B×K×H×W
+    std::vector<std::uint8_t> viewport_mask;  ///< B×K×H×W
+    std::vector<float> box;                   ///< B×K×4 (x1, y1, x2, y2), inclusive pixels
+    std::vector<std::int32_t> box_label;      ///< B×K: 1 when the mask is non-empty
+    std::vector<float> pano_position_m;       ///< B×K×3
+    std::vector<std::int32_t> pano_room;      ///< B×K
+    std::vector<float> delta_t;               ///< B×K×3 query − panorama, metres
+    std::vector<std::uint8_t> near;           ///< B×K
+};
+
+/// Synthesises a batch: sample i lives in home `home_seeds[i]` and draws its random numbers
+/// from (seed, i). Homes are built once per distinct seed; homes and samples are spread over
+/// threads with parallel_for. Throws the first error any sample threw.
+[[nodiscard]] inline TrainingBatch make_training_batch(std::span<const std::uint64_t> home_seeds,
+                                                       std::uint64_t seed,
+                                                       const TrainingSampleOptions& o) {
+    std::vector<std::uint64_t> unique(home_seeds.begin(), home_seeds.end());
+    std::sort(unique.begin(), unique.end());
+    unique.erase(std::unique(unique.begin(), unique.end()), unique.end());
+    std::vector<std::unique_ptr<TrainingHome>> homes(unique.size());
+    std::vector<std::exception_ptr> errors(std::max(unique.size(), home_seeds.size()));
+    parallel_for(0, std::int64_t(unique.size()), [&](std::int64_t i) {
+        try {
+            homes[std::size_t(i)] = std::make_unique<TrainingHome>(unique[std::size_t(i)]);
+        } catch (...) {
+            errors[std::size_t(i)] = std::current_exception();
+        }
+    });
+    for (auto& e : errors)
+        if (e)
+            std::rethrow_exception(e);
+
+    const std::size_t n = home_seeds.size();
+    std::vector<TrainingSample> samples(n);
+    parallel_for(0, std::int64_t(n), [&](std::int64_t i) {
+        try {
+            const auto it =
+                std::lower_bound(unique.begin(), unique.end(), home_seeds[std::size_t(i)]);
+            scene::SynthRng rng(mix64(mix64(seed) ^ (0x7261696E00000000ull + std::uint64_t(i))));
+            samples[std::size_t(i)] =
+                make_training_sample(*homes[std::size_t(it - unique.begin())], rng, o);
+        } catch (...) {
+            errors[std::size_t(i)] = std::current_exception();
+        }
+    });
+    for (auto& e : errors)
+        if (e)
+            std::rethrow_exception(e);
+
+    TrainingBatch t;
+    const int k = o.near_samples + o.far_samples;
+    const std::size_t s2 = std::size_t(o.query_size) * std::size_t(o.query_size);
+    t.batch = int(n);
+    t.references = k;
+    t.query_size = o.query_size;
+    t.pano_height = o.pano_height;
+    t.pano_width = o.pano_width;
+    for (const TrainingSample& s : samples) {
+        t.query_rgb.insert(t.query_rgb.end(), s.rgb.pixels.begin(), s.rgb.pixels.end());
+        t.query_semantic.insert(t.query_semantic.end(), s.semantic.begin(), s.semantic.end());
+        for (std::size_t p = 0; p < s2; ++p)
+            for (int c = 0; c < 3; ++c)
+                t.query_normal.push_back(s.normal[p][c]);
+        t.fov_rad.push_back(float(s.fov_rad));
+        for (int c = 0; c < 3; ++c) {
+            t.query_position_m.push_back(float(s.pose.position_m()[c]));
+            t.log_q.push_back(float(s.log_q[c]));
+            for (int d = 0; d < 3; ++d)
+                t.query_rotation.push_back(float(s.pose.rotation()(c, d)));
+        }
+        t.ypr_deg.insert(t.ypr_deg.end(),
+                         {float(rad_to_deg(s.ypr.yaw_rad)), float(rad_to_deg(s.ypr.pitch_rad)),
+                          float(rad_to_deg(s.ypr.roll_rad))});
+        t.query_room.push_back(s.room);
+        t.furnished.push_back(s.furnished ? 1 : 0);
+        t.passed_filter.push_back(s.passed_filter ? 1 : 0);
+        t.home_seed.push_back(std::int64_t(s.home_seed));
+        for (const TrainingReference& r : s.references) {
+            t.pano_semantic.insert(t.pano_semantic.end(), r.semantic.begin(), r.semantic.end());
+            t.viewport_mask.insert(t.viewport_mask.end(), r.viewport.mask.begin(),
+                                   r.viewport.mask.end());
+            t.box.insert(t.box.end(), {float(r.viewport.box.x1), float(r.viewport.box.y1),
+                                       float(r.viewport.box.x2), float(r.viewport.box.y2)});
+            t.box_label.push_back(r.viewport.empty() ? 0 : 1);
+            for (int c = 0; c < 3; ++c) {
+                t.pano_position_m.push_back(float(r.position_m[c]));
+                t.delta_t.push_back(float(r.delta_t_m[c]));
+            }
+            t.pano_room.push_back(r.room);
+            t.near.push_back(r.near ? 1 : 0);
+        }
+    }
+    return t;
+}
+
+} // namespace spvloc::render
