@@ -188,8 +188,8 @@ inline bool pick_position_in_room(const TrainingHome& home, int room, double mar
         const double x = rng.uniform(lo.x(), hi.x()); // draws sequenced for determinism
         const Eigen::Vector2d p(x, rng.uniform(lo.y(), hi.y()));
         bool ok = scene::room_at(home.scene(), p.x(), p.y()) == room;
-        for (const Eigen::Vector2d off : {Eigen::Vector2d(margin, 0), Eigen::Vector2d(-margin, 0),
-                                          Eigen::Vector2d(0, margin), Eigen::Vector2d(0, -margin)})
+        for (const Eigen::Vector2d& off : {Eigen::Vector2d(margin, 0), Eigen::Vector2d(-margin, 0),
+                                           Eigen::Vector2d(0, margin), Eigen::Vector2d(0, -margin)})
             ok = ok && scene::room_at(home.scene(), p.x() + off.x(), p.y() + off.y()) == room;
         if (ok) {
             out = p;
@@ -380,7 +380,8 @@ struct TrainingBatch {
         try {
             const auto it =
                 std::lower_bound(unique.begin(), unique.end(), home_seeds[std::size_t(i)]);
-            scene::SynthRng rng(mix64(mix64(seed) ^ (0x7261696E00000000ull + std::uint64_t(i))));
+            scene::SynthRng rng(
+                detail::mix64(detail::mix64(seed) ^ (0x7261696E00000000ull + std::uint64_t(i))));
             samples[std::size_t(i)] =
                 make_training_sample(*homes[std::size_t(it - unique.begin())], rng, o);
         } catch (...) {

@@ -1,0 +1,320 @@
+// SPDX-License-Identifier: Apache-2.0
+/// @file spvloc_py: Python bindings of the procedural home generator, the renderers and the
+/// training-sample synthesis, so that training data comes from the code that runs at inference.
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <spvloc/core/error.hpp>
+#include <spvloc/core/parallel.hpp>
+#include <spvloc/geometry/pinhole.hpp>
+#include <spvloc/geometry/query_rotation.hpp>
+#include <spvloc/render/training_sample.hpp>
+#include <spvloc/version.hpp>
+
+namespace py = pybind11;
+using namespace spvloc;
+
+namespace {
+
+/// A numpy array of `shape` holding a copy of `data`.
+template <class T>
+py::array_t<T> to_numpy(const std::vector<T>& data, std::vector<py::ssize_t> shape) {
+    py::array_t<T> a(shape);
+    std::copy(data.begin(), data.end(), a.mutable_data());
+    return a;
+}
+
+Eigen::Vector3d vec3(const std::vector<double>& v, const char* what) {
+    if (v.size() != 3)
+        throw shape_error(std::string(what) + ": expected 3 values, got " +
+                          std::to_string(v.size()));
+    return {v[0], v[1], v[2]};
+}
+
+render::Extent extent_of(const std::string& e) {
+    if (e == "room")
+        return render::Extent::room;
+    if (e == "home")
+        return render::Extent::home;
+    throw config_error("extent '" + e + "': expected 'room' or 'home'");
+}
+
+/// semantic (H,W) uint8, depth (H,W) float32 metres, or normal (H,W,3) float32 world frame.
+py::array gbuffer_channel(const render::GBuffer& g, const std::string& kind) {
+    const auto h = py::ssize_t(g.height), w = py::ssize_t(g.width);
+    if (kind == "semantic")
+        return to_numpy(g.semantic, {h, w});
+    if (kind == "depth")
+        return to_numpy(g.depth_m, {h, w});
+    std::vector<float> n;
+    n.reserve(g.normal.size() * 3);
+    for (const auto& v : g.normal)
+        n.insert(n.end(), {v.x(), v.y(), v.z()});
+    return to_numpy(n, {h, w, 3});
+}
+
+render::Channels channels_of(const std::string& kind) {
+    if (kind == "semantic")
+        return {true, false, false};
+    if (kind == "depth")
+        return {false, true, false};
+    if (kind == "normal")
+        return {false, false, true};
+    throw config_error("kind '" + kind + "': expected 'semantic', 'depth' or 'normal'");
+}
+
+geometry::Pose query_pose_deg(const std::vector<double>& position, double yaw, double pitch,
+                              double roll) {
+    return geometry::query_pose(vec3(position, "position"),
+                                {deg_to_rad(yaw), deg_to_rad(pitch), deg_to_rad(roll)});
+}
+
+} // namespace
+
+PYBIND11_MODULE(spvloc_py, m) {
+    m.doc() = "spvloc: procedural homes, renderers and SPVLoc training-sample synthesis";
+    m.attr("__version__") = std::to_string(SPVLOC_VERSION_MAJOR) + "." +
+                            std::to_string(SPVLOC_VERSION_MINOR) + "." +
+                            std::to_string(SPVLOC_VERSION_PATCH);
+    py::register_exception<spvloc::error>(m, "Error", PyExc_RuntimeError);
+
+    m.def("set_threads", &set_thread_count, py::arg("n"),
+          "Threads of the C++ code (OpenMP); n <= 0 keeps the current setting.");
+    m.def("thread_count", &thread_count);
+
+    py::class_<render::TrainingHome>(m, "Home",
+                                     "A generated home (furnished; the photo renderer can hide "
+                                     "the furniture) with its renderers. Metres, world z up.")
+        .def(py::init<std::uint64_t>(), py::arg("seed"))
+        .def_property_readonly("seed", &render::TrainingHome::seed)
+        .def_property_readonly("room_count",
+                               [](const render::TrainingHome& h) { return h.scene().rooms.size(); })
+        .def_property_readonly("usable_rooms", &render::TrainingHome::rooms)
+        .def_property_readonly("bounds",
+                               [](const render::TrainingHome& h) {
+                                   const auto& b = h.bounds();
+                                   return py::make_tuple(
+                                       std::vector<double>{b.min_m.x(), b.min_m.y(), b.min_m.z()},
+                                       std::vector<double>{b.max_m.x(), b.max_m.y(), b.max_m.z()});
+                               })
+        .def_property_readonly(
+            "panoramas",
+            [](const render::TrainingHome& h) {
+                std::vector<std::vector<double>> out;
+                for (const auto& p : h.scene().panoramas)
+                    out.push_back({p.position_m.x(), p.position_m.y(), p.position_m.z()});
+                return out;
+            })
+        .def(
+            "room_at",
+            [](const render::TrainingHome& h, double x, double y) {
+                return scene::room_at(h.scene(), x, y);
+            },
+            py::arg("x"), py::arg("y"), "Room index whose floor contains (x, y), or -1.")
+        .def(
+            "grid",
+            [](const render::TrainingHome& h, double step_m, double height_m) {
+                // A regular xy grid centred in the scene bounds, kept where a room floor is.
+                if (!(step_m > 0.0))
+                    throw config_error("grid: step " + std::to_string(step_m) +
+                                       " m must be positive");
+                const auto& b = h.bounds();
+                const int nx = int((b.max_m.x() - b.min_m.x()) / step_m) + 1;
+                const int ny = int((b.max_m.y() - b.min_m.y()) / step_m) + 1;
+                const double x0 = 0.5 * (b.min_m.x() + b.max_m.x() - (nx - 1) * step_m);
+                const double y0 = 0.5 * (b.min_m.y() + b.max_m.y() - (ny - 1) * step_m);
+                std::vector<std::vector<double>> out;
+                for (int j = 0; j < ny; ++j)
+                    for (int i = 0; i < nx; ++i) {
+                        const double x = x0 + i * step_m, y = y0 + j * step_m;
+                        if (scene::room_at(h.scene(), x, y) >= 0)
+                            out.push_back({x, y, height_m});
+                    }
+                return out;
+            },
+            py::arg("step_m"), py::arg("height_m"),
+            "Reference positions: a step_m grid over the home at absolute height height_m.")
+        .def(
+            "render_panorama",
+            [](const render::TrainingHome& h, const std::vector<double>& position, int height,
+               int width, const std::string& kind, const std::string& extent) {
+                render::GBuffer g;
+                {
+                    py::gil_scoped_release nogil;
+                    g = h.renderer().panorama(vec3(position, "position"), width, height,
+                                              extent_of(extent), channels_of(kind));
+                }
+                return gbuffer_channel(g, kind);
+            },
+            py::arg("position"), py::arg("height") = 128, py::arg("width") = 256,
+            py::arg("kind") = "semantic", py::arg("extent") = "room",
+            "Equirectangular semantic (uint8 ids), depth (float32 m) or normal panorama.")
+        .def(
+            "render_semantic_panorama",
+            [](const render::TrainingHome& h, const std::vector<double>& position, int height,
+               int width) {
+                render::GBuffer g;
+                {
+                    py::gil_scoped_release nogil;
+                    g = h.renderer().panorama(vec3(position, "position"), width, height);
+                }
+                return gbuffer_channel(g, "semantic");
+            },
+            py::arg("position"), py::arg("height") = 128, py::arg("width") = 256,
+            "The network's reference input: semantic panorama of the position's own room.")
+        .def(
+            "render_perspective",
+            [](const render::TrainingHome& h, const std::vector<double>& position, double yaw_deg,
+               double pitch_deg, double roll_deg, double fov_deg, int size, const std::string& kind,
+               const std::string& extent) {
+                const auto pose = query_pose_deg(position, yaw_deg, pitch_deg, roll_deg);
+                const auto cam = geometry::PinholeCamera::from_fov(deg_to_rad(fov_deg), size, size);
+                render::GBuffer g;
+                {
+                    py::gil_scoped_release nogil;
+                    g = h.renderer().perspective(pose, cam, extent_of(extent), channels_of(kind));
+                }
+                return gbuffer_channel(g, kind);
+            },
+            py::arg("position"), py::arg("yaw_deg"), py::arg("pitch_deg"), py::arg("roll_deg"),
+            py::arg("fov_deg"), py::arg("size"), py::arg("kind") = "semantic",
+            py::arg("extent") = "room",
+            "Square perspective semantic/depth/normal view with the reference's yaw/pitch/roll.")
+        .def(
+            "render_rgb",
+            [](const render::TrainingHome& h, const std::vector<double>& position, double yaw_deg,
+               double pitch_deg, double roll_deg, double fov_deg, int size, bool furnished,
+               std::uint64_t seed) {
+                const auto pose = query_pose_deg(position, yaw_deg, pitch_deg, roll_deg);
+                const auto cam = geometry::PinholeCamera::from_fov(deg_to_rad(fov_deg), size, size);
+                render::PhotoOptions o;
+                o.seed = seed;
+                o.furnished = furnished;
+                geometry::ImageU8 img;
+                {
+                    py::gil_scoped_release nogil;
+                    img = h.photo().perspective(pose, cam, o);
+                }
+                return to_numpy(img.pixels, {img.height, img.width, 3});
+            },
+            py::arg("position"), py::arg("yaw_deg"), py::arg("pitch_deg"), py::arg("roll_deg"),
+            py::arg("fov_deg"), py::arg("size"), py::arg("furnished") = true, py::arg("seed") = 0,
+            "Photo-like RGB perspective view, (size, size, 3) uint8.")
+        .def(
+            "render_rgb_panorama",
+            [](const render::TrainingHome& h, const std::vector<double>& position, int height,
+               int width, bool furnished, std::uint64_t seed) {
+                render::PhotoOptions o;
+                o.seed = seed;
+                o.furnished = furnished;
+                geometry::ImageU8 img;
+                {
+                    py::gil_scoped_release nogil;
+                    img = h.photo().panorama(vec3(position, "position"), width, height, o);
+                }
+                return to_numpy(img.pixels, {img.height, img.width, 3});
+            },
+            py::arg("position"), py::arg("height") = 128, py::arg("width") = 256,
+            py::arg("furnished") = true, py::arg("seed") = 0,
+            "Photo-like RGB equirectangular panorama, (height, width, 3) uint8.")
+        .def(
+            "viewport",
+            [](const render::TrainingHome& h, const std::vector<double>& query_position,
+               double yaw_deg, double pitch_deg, double roll_deg, double fov_deg, int size,
+               const std::vector<double>& pano_position, int height, int width) {
+                const auto pose = query_pose_deg(query_position, yaw_deg, pitch_deg, roll_deg);
+                const auto cam = geometry::PinholeCamera::from_fov(deg_to_rad(fov_deg), size, size);
+                render::ViewportOptions vo;
+                vo.width = width;
+                vo.height = height;
+                render::Viewport v;
+                {
+                    py::gil_scoped_release nogil;
+                    v = render::viewport_truth(h.renderer(), pose, cam,
+                                               vec3(pano_position, "pano_position"), vo);
+                }
+                return py::make_tuple(to_numpy(v.mask, {height, width}),
+                                      std::vector<int>{v.box.x1, v.box.y1, v.box.x2, v.box.y2});
+            },
+            py::arg("query_position"), py::arg("yaw_deg"), py::arg("pitch_deg"),
+            py::arg("roll_deg"), py::arg("fov_deg"), py::arg("size"), py::arg("pano_position"),
+            py::arg("height") = 128, py::arg("width") = 256,
+            "Viewport ground truth: (mask (H, W) uint8, box [x1, y1, x2, y2] inclusive).");
+
+    m.def(
+        "make_batch",
+        [](const std::vector<std::uint64_t>& home_seeds, std::uint64_t seed, int query_size,
+           int pano_height, int pano_width, double fov_min_deg, double fov_max_deg,
+           int pitch_range_deg, int roll_range_deg, bool valid_yaw, bool paper_roll,
+           double furnished_prob, double capture_min_m, double capture_max_m, int near_samples,
+           int far_samples, const std::vector<double>& offsets_m, bool filter_samples,
+           int threads) {
+            render::TrainingSampleOptions o;
+            o.query_size = query_size;
+            o.pano_height = pano_height;
+            o.pano_width = pano_width;
+            o.fov_min_deg = fov_min_deg;
+            o.fov_max_deg = fov_max_deg;
+            o.pitch_range_deg = pitch_range_deg;
+            o.roll_range_deg = roll_range_deg;
+            o.valid_yaw = valid_yaw;
+            o.roll_axis = paper_roll ? geometry::RollAxis::paper : geometry::RollAxis::corrected;
+            o.furnished_prob = furnished_prob;
+            o.capture_min_m = capture_min_m;
+            o.capture_max_m = capture_max_m;
+            o.near_samples = near_samples;
+            o.far_samples = far_samples;
+            o.near_offsets_m = vec3(offsets_m, "offsets_m");
+            o.filter = filter_samples;
+            if (near_samples < 0 || far_samples < 0 || near_samples + far_samples == 0)
+                throw config_error("make_batch: need at least one reference (near_samples=" +
+                                   std::to_string(near_samples) +
+                                   ", far_samples=" + std::to_string(far_samples) + ")");
+            render::TrainingBatch t;
+            {
+                py::gil_scoped_release nogil;
+                set_thread_count(threads);
+                t = render::make_training_batch(home_seeds, seed, o);
+            }
+            const auto b = py::ssize_t(t.batch), k = py::ssize_t(t.references);
+            const auto s = py::ssize_t(t.query_size), h = py::ssize_t(t.pano_height),
+                       w = py::ssize_t(t.pano_width);
+            py::dict d;
+            d["query_rgb"] = to_numpy(t.query_rgb, {b, s, s, 3});
+            d["query_semantic"] = to_numpy(t.query_semantic, {b, s, s});
+            d["query_normal"] = to_numpy(t.query_normal, {b, s, s, 3});
+            d["fov_rad"] = to_numpy(t.fov_rad, {b});
+            d["query_position"] = to_numpy(t.query_position_m, {b, 3});
+            d["query_rotation"] = to_numpy(t.query_rotation, {b, 3, 3});
+            d["ypr_deg"] = to_numpy(t.ypr_deg, {b, 3});
+            d["log_q"] = to_numpy(t.log_q, {b, 3});
+            d["query_room"] = to_numpy(t.query_room, {b});
+            d["furnished"] = to_numpy(t.furnished, {b});
+            d["passed_filter"] = to_numpy(t.passed_filter, {b});
+            d["home_seed"] = to_numpy(t.home_seed, {b});
+            d["pano_semantic"] = to_numpy(t.pano_semantic, {b, k, h, w});
+            d["viewport_mask"] = to_numpy(t.viewport_mask, {b, k, h, w});
+            d["box"] = to_numpy(t.box, {b, k, 4});
+            d["box_label"] = to_numpy(t.box_label, {b, k});
+            d["pano_position"] = to_numpy(t.pano_position_m, {b, k, 3});
+            d["pano_room"] = to_numpy(t.pano_room, {b, k});
+            d["delta_t"] = to_numpy(t.delta_t, {b, k, 3});
+            d["near"] = to_numpy(t.near, {b, k});
+            return d;
+        },
+        py::arg("home_seeds"), py::arg("seed"), py::arg("query_size") = 128,
+        py::arg("pano_height") = 128, py::arg("pano_width") = 256, py::arg("fov_min_deg") = 45.0,
+        py::arg("fov_max_deg") = 135.0, py::arg("pitch_range_deg") = 10,
+        py::arg("roll_range_deg") = 10, py::arg("valid_yaw") = true, py::arg("paper_roll") = false,
+        py::arg("furnished_prob") = 0.5, py::arg("capture_min_m") = 1.2,
+        py::arg("capture_max_m") = 1.8, py::arg("near_samples") = 4, py::arg("far_samples") = 1,
+        py::arg("offsets_m") = std::vector<double>{1.4, 1.4, 0.3}, py::arg("filter_samples") = true,
+        py::arg("threads") = 0,
+        "Synthesises a training batch (one sample per home seed) without the GIL; returns a dict "
+        "of numpy arrays (see docs/training.md).");
+}

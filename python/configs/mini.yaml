@@ -1,0 +1,34 @@
+# Mini model (docs/networks.md) trained on procedurally generated homes, 2 CPU cores.
+# PYTHONPATH=python /usr/bin/python3 -m spvloc_train.train --config python/configs/mini.yaml --out runs/mini
+model: mini
+seed: 42
+data:
+  train_seed_start: 0
+  train_homes: 1000000        # training homes: seeds [0, 1e6)
+  val_seed_start: 10000000    # validation homes: seeds [1e7, 1e7 + val_homes), disjoint
+  val_homes: 8
+  val_queries_per_home: 4
+  val_grid_step_m: 1.2        # reference grid of each validation home (absolute z)
+  val_grid_height_m: 1.4
+  furnished_prob: 0.5
+  fov_deg: [45, 135]
+  pitch_range_deg: 10
+  roll_range_deg: 10
+  valid_yaw: true
+  capture_height_m: [1.2, 1.8]
+  near_samples: 4
+  far_samples: 1
+  pano_offsets_m: [1.4, 1.4, 0.3]
+  filter_samples: true
+train:
+  batch_size: 8               # queries per step (x5 reference panoramas)
+  steps: 40000
+  lr: 2.5e-4
+  milestones: [0.48, 0.72]    # reference MultiStepLR: epochs 12 and 18 of 25
+  gamma: 0.5
+  threads: 2
+  augment: true
+  log_every: 20
+  val_every: 1000
+  ckpt_every: 250
+  decoder_loss: true

@@ -1,0 +1,223 @@
+# SPDX-License-Identifier: Apache-2.0
+"""Online training data: batches synthesised by the C++ module `spvloc_py`, augmented here.
+
+One call of `spvloc_py.make_batch` generates a whole batch (homes, query photo, reference
+panoramas, viewport masks and boxes, pose targets) with OpenMP and without the GIL; this module
+turns its numpy arrays into torch tensors, applies the reference's query augmentation
+(official-spvloc.md section 5) and ImageNet normalisation, and builds the fixed validation set.
+"""
+from __future__ import annotations
+
+import glob
+import importlib
+import os
+import sys
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+import torchvision.transforms as T
+
+IMAGENET_MEAN = (0.485, 0.456, 0.406)
+IMAGENET_STD = (0.229, 0.224, 0.225)
+
+_REPO_ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+
+def import_binding():
+    """Imports the compiled module `spvloc_py`.
+
+    Looks on sys.path first, then in $SPVLOC_BUILD_DIR/python, then in <repo>/build*/python
+    (newest first). Raises ImportError with the places searched when it is not built.
+    """
+    try:
+        return importlib.import_module("spvloc_py")
+    except ImportError:
+        pass
+    candidates = []
+    if os.environ.get("SPVLOC_BUILD_DIR"):
+        candidates.append(os.path.join(os.environ["SPVLOC_BUILD_DIR"], "python"))
+    found = glob.glob(os.path.join(_REPO_ROOT, "build*", "python", "spvloc_py*.so"))
+    found.sort(key=os.path.getmtime, reverse=True)
+    candidates += [os.path.dirname(f) for f in found]
+    for d in candidates:
+        if glob.glob(os.path.join(d, "spvloc_py*.so")):
+            sys.path.insert(0, d)
+            return importlib.import_module("spvloc_py")
+    raise ImportError("spvloc_py is not built: configure with -DSPVLOC_BUILD_PYTHON=ON and build "
+                      "the target spvloc_py (searched sys.path, $SPVLOC_BUILD_DIR/python, "
+                      f"{_REPO_ROOT}/build*/python)")
+
+
+@dataclass
+class DataConfig:
+    """Training-data settings (the `data:` section of a training YAML)."""
+
+    train_seed_start: int = 0  # training homes are seeds [start, start + train_homes)
+    train_homes: int = 100000
+    val_seed_start: int = 10_000_000  # disjoint from every training seed
+    val_homes: int = 8
+    val_queries_per_home: int = 4
+    val_grid_step_m: float = 1.2
+    val_grid_height_m: float = 1.4
+    furnished_prob: float = 0.5
+    fov_deg: tuple = (45.0, 135.0)
+    pitch_range_deg: int = 10
+    roll_range_deg: int = 10
+    valid_yaw: bool = True
+    capture_height_m: tuple = (1.2, 1.8)
+    near_samples: int = 4
+    far_samples: int = 1
+    pano_offsets_m: tuple = (1.4, 1.4, 0.3)
+    filter_samples: bool = True
+    threads: int = 0  # OpenMP threads of the generator (0: library default)
+
+    def __post_init__(self):
+        if self.train_seed_start + self.train_homes > self.val_seed_start and \
+                self.val_seed_start + self.val_homes > self.train_seed_start:
+            raise ValueError(f"data: validation seeds [{self.val_seed_start}, "
+                             f"{self.val_seed_start + self.val_homes}) overlap the training seeds "
+                             f"[{self.train_seed_start}, {self.train_seed_start + self.train_homes})")
+
+
+def sampler_options(data: DataConfig, query_size: int, pano_size=(128, 256), train=True) -> dict:
+    """Keyword arguments of `spvloc_py.make_batch` for a data config and model input sizes."""
+    return dict(query_size=int(query_size), pano_height=int(pano_size[0]),
+                pano_width=int(pano_size[1]), fov_min_deg=float(data.fov_deg[0]),
+                fov_max_deg=float(data.fov_deg[1]), pitch_range_deg=int(data.pitch_range_deg),
+                roll_range_deg=int(data.roll_range_deg), valid_yaw=bool(data.valid_yaw),
+                furnished_prob=float(data.furnished_prob),
+                capture_min_m=float(data.capture_height_m[0]),
+                capture_max_m=float(data.capture_height_m[1]), near_samples=int(data.near_samples),
+                far_samples=int(data.far_samples) if train else 0,
+                offsets_m=tuple(float(v) for v in data.pano_offsets_m),
+                filter_samples=bool(data.filter_samples) if train else True,
+                threads=int(data.threads))
+
+
+class QueryAugmentation:
+    """The reference's query augmentation, applied per image of a batch (section 5):
+    ColorJitter brightness 0.5, contrast 0.3, saturation 0.3 (each p = 0.33), then
+    GaussianBlur k = 3, σ ∈ [0.1, 2] (p = 0.2). Uses torch's global RNG."""
+
+    def __init__(self, enabled: bool = True):
+        self.enabled = enabled
+        self.transform = T.Compose([
+            T.RandomApply([T.ColorJitter(brightness=0.5)], p=0.33),
+            T.RandomApply([T.ColorJitter(contrast=0.3)], p=0.33),
+            T.RandomApply([T.ColorJitter(saturation=0.3)], p=0.33),
+            T.RandomApply([T.GaussianBlur(kernel_size=3, sigma=(0.1, 2.0))], p=0.2),
+        ])
+
+    def __call__(self, images: torch.Tensor) -> torch.Tensor:
+        """images: (B, 3, H, W) float in [0, 1]."""
+        if not self.enabled:
+            return images
+        return torch.stack([self.transform(im) for im in images])
+
+
+def normalise_query(images: torch.Tensor) -> torch.Tensor:
+    """ImageNet mean/std normalisation of (B, 3, H, W) images in [0, 1]."""
+    mean = torch.tensor(IMAGENET_MEAN, dtype=images.dtype).view(1, 3, 1, 1)
+    std = torch.tensor(IMAGENET_STD, dtype=images.dtype).view(1, 3, 1, 1)
+    return (images - mean) / std
+
+
+def query_to_tensor(rgb: np.ndarray) -> torch.Tensor:
+    """(B, H, W, 3) uint8 RGB -> (B, 3, H, W) float in [0, 1]."""
+    return torch.from_numpy(np.ascontiguousarray(rgb)).permute(0, 3, 1, 2).float().div_(255.0)
+
+
+def to_training_tensors(raw: dict, augment: QueryAugmentation | None) -> dict:
+    """Torch tensors of one synthesised batch (B queries, K reference panoramas each).
+
+    Returns query (B,3,S,S) normalised, query_semantic (B,S,S) int64, query_normal (B,3,S,S),
+    fov (B,), pano (B*K,1,H,W) class ids as float, mask (B*K,H,W) float, box (B*K,4),
+    box_label (B*K,), delta_t (B*K,3) metres, near (B*K,) bool, log_q (B,3).
+    """
+    q = query_to_tensor(raw["query_rgb"])
+    if augment is not None:
+        q = augment(q)
+    b, k = raw["pano_semantic"].shape[:2]
+    h, w = raw["pano_semantic"].shape[2:]
+    t = torch.from_numpy
+    return dict(
+        query=normalise_query(q),
+        query_semantic=t(raw["query_semantic"].astype(np.int64)),
+        query_normal=t(np.ascontiguousarray(raw["query_normal"])).permute(0, 3, 1, 2).contiguous(),
+        fov=t(raw["fov_rad"].astype(np.float32)),
+        pano=t(raw["pano_semantic"].reshape(b * k, 1, h, w).astype(np.float32)),
+        mask=t(raw["viewport_mask"].reshape(b * k, h, w).astype(np.float32)),
+        box=t(raw["box"].reshape(b * k, 4).astype(np.float32)),
+        box_label=t(raw["box_label"].reshape(b * k).astype(np.int64)),
+        delta_t=t(raw["delta_t"].reshape(b * k, 3).astype(np.float32)),
+        near=t(raw["near"].reshape(b * k).astype(bool)),
+        log_q=t(raw["log_q"].astype(np.float32)),
+        panos_per_query=k,
+    )
+
+
+class OnlineBatches:
+    """Deterministic stream of training batches: batch `step` depends only on (seed, step), so a
+    resumed run sees the same data as an uninterrupted one."""
+
+    def __init__(self, data: DataConfig, query_size: int, batch_size: int, seed: int,
+                 augment: bool = True, pano_size=(128, 256)):
+        self.sp = import_binding()
+        self.data = data
+        self.batch_size = batch_size
+        self.seed = seed
+        self.options = sampler_options(data, query_size, pano_size, train=True)
+        self.augment = QueryAugmentation(augment)
+
+    def home_seeds(self, step: int) -> list:
+        rng = np.random.default_rng([self.seed, step])
+        return [int(self.data.train_seed_start + s)
+                for s in rng.integers(0, self.data.train_homes, self.batch_size)]
+
+    def raw(self, step: int) -> dict:
+        """The binding's numpy arrays of batch `step`."""
+        sample_seed = int(np.random.default_rng([self.seed, step, 1]).integers(0, 2**62))
+        return self.sp.make_batch(self.home_seeds(step), sample_seed, **self.options)
+
+    def batch(self, step: int) -> dict:
+        torch.manual_seed(self.seed * 1_000_003 + step)  # augmentation RNG, reproducible
+        return to_training_tensors(self.raw(step), self.augment)
+
+
+@dataclass
+class ValHome:
+    """One held-out home: its query images and poses, and its reference grid."""
+
+    seed: int
+    query: torch.Tensor  # (Q,3,S,S) normalised, no augmentation
+    fov: torch.Tensor  # (Q,)
+    position_m: np.ndarray  # (Q,3)
+    log_q: np.ndarray  # (Q,3)
+    grid_m: np.ndarray  # (G,3)
+    grid_pano: torch.Tensor  # (G,1,H,W) class ids
+
+
+def validation_set(data: DataConfig, query_size: int, seed: int, pano_size=(128, 256)) -> list:
+    """Fixed validation homes (seeds disjoint from training): a few queries each, and semantic
+    panoramas on a per-home grid (step val_grid_step_m, absolute height val_grid_height_m, each
+    rendered with its own room only). No augmentation (the reference's test loader has none)."""
+    sp = import_binding()
+    options = sampler_options(data, query_size, pano_size, train=False)
+    homes = []
+    for i in range(data.val_homes):
+        home_seed = data.val_seed_start + i
+        raw = sp.make_batch([home_seed] * data.val_queries_per_home, seed * 7919 + i, **options)
+        home = sp.Home(home_seed)
+        grid = np.asarray(home.grid(data.val_grid_step_m, data.val_grid_height_m), np.float64)
+        if len(grid) == 0:
+            continue
+        panos = np.stack([home.render_semantic_panorama(p, pano_size[0], pano_size[1])
+                          for p in grid])
+        homes.append(ValHome(
+            seed=home_seed, query=normalise_query(query_to_tensor(raw["query_rgb"])),
+            fov=torch.from_numpy(raw["fov_rad"].astype(np.float32)),
+            position_m=raw["query_position"].astype(np.float64),
+            log_q=raw["log_q"].astype(np.float64), grid_m=grid,
+            grid_pano=torch.from_numpy(panos[:, None].astype(np.float32))))
+    return homes

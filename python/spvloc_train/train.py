@@ -1,0 +1,370 @@
+# SPDX-License-Identifier: Apache-2.0
+"""Trains an SPVLoc model on procedurally generated homes, with data synthesised online.
+
+    PYTHONPATH=python /usr/bin/python3 -m spvloc_train.train --config python/configs/mini.yaml \
+        --out runs/mini [--resume] [--steps N]
+
+Writes into --out: `train.log` (human-readable), `metrics.jsonl` (one JSON object per logged
+step and per validation), `last.pt` (model + optimiser + scheduler + step, for --resume),
+`best.pt` (best validation recall@1m) and `best.safetensors` (its export, with metadata).
+See docs/training.md.
+"""
+from __future__ import annotations
+
+import argparse
+import copy
+import dataclasses
+import json
+import math
+import os
+import sys
+import time
+
+import numpy as np
+import torch
+import yaml
+
+from . import data as data_mod
+from . import losses as losses_mod
+from .model import build_model
+
+DEFAULTS = {
+    "model": "mini",
+    "seed": 42,
+    "data": {},
+    "train": {
+        "batch_size": 8,
+        "steps": 20000,
+        "lr": 2.5e-4,
+        # The reference's MultiStepLR: gamma 0.5 at epochs 12 and 18 of 25, as run fractions.
+        "milestones": [12 / 25, 18 / 25],
+        "gamma": 0.5,
+        "threads": 2,
+        "augment": True,
+        "log_every": 20,
+        "val_every": 1000,
+        "ckpt_every": 250,
+        "decoder_loss": True,
+    },
+}
+
+
+def _merge(base: dict, override: dict) -> dict:
+    out = copy.deepcopy(base)
+    for k, v in (override or {}).items():
+        if isinstance(v, dict) and isinstance(out.get(k), dict):
+            out[k] = _merge(out[k], v)
+        else:
+            out[k] = v
+    return out
+
+
+def load_config(path: str) -> dict:
+    """Reads a training YAML and fills in the defaults; unknown keys raise ValueError."""
+    with open(path) as f:
+        user = yaml.safe_load(f) or {}
+    for k in user:
+        if k not in DEFAULTS:
+            raise ValueError(f"{path}: unknown key '{k}' (expected {sorted(DEFAULTS)})")
+    for k in user.get("train", {}) or {}:
+        if k not in DEFAULTS["train"]:
+            raise ValueError(f"{path}: unknown key 'train.{k}'")
+    fields = {f.name for f in dataclasses.fields(data_mod.DataConfig)}
+    for k in user.get("data", {}) or {}:
+        if k not in fields:
+            raise ValueError(f"{path}: unknown key 'data.{k}'")
+    return _merge(DEFAULTS, user)
+
+
+def data_config(cfg: dict) -> data_mod.DataConfig:
+    d = dict(cfg["data"])
+    for k in ("fov_deg", "capture_height_m", "pano_offsets_m"):
+        if k in d:
+            d[k] = tuple(d[k])
+    return data_mod.DataConfig(**d)
+
+
+def milestones(cfg: dict) -> list:
+    """Scheduler milestones in steps: the configured run fractions of train.steps."""
+    steps = int(cfg["train"]["steps"])
+    return [max(1, int(round(f * steps))) for f in cfg["train"]["milestones"]]
+
+
+# --------------------------------------------------------------------------------------------
+# Forward and losses
+
+
+def forward_batch(model, b: dict) -> dict:
+    """Runs the network on a training batch: B queries against K panoramas each."""
+    n, k = b["query"].shape[0], b["panos_per_query"]
+    index = torch.arange(n).repeat_interleave(k)
+    return model(b["query"], b["pano"], b["fov"], pano_query_index=index)
+
+
+def batch_losses(model, criterion, b: dict, out: dict, decoder_loss: bool) -> dict:
+    """The reference's loss terms (official-spvloc.md section 4) of one batch."""
+    k = b["panos_per_query"]
+    return losses_mod.spvloc_losses(
+        cls=out["cls"], reg=out["reg"], mask_logits=out["mask"], delta_t=out["delta_t"],
+        log_q=out["log_q"], layout=out["layout"] if decoder_loss else None,
+        gt_box=b["box"], gt_label=b["box_label"], gt_mask=b["mask"], gt_delta_t=b["delta_t"],
+        near=b["near"], gt_log_q=b["log_q"].repeat_interleave(k, 0),
+        gt_normal=b["query_normal"], gt_semantic=b["query_semantic"],
+        anchors=model.anchors if hasattr(model, "anchors") else None)
+
+
+# --------------------------------------------------------------------------------------------
+# Validation
+
+
+def quaternion_angle_deg(log_a: np.ndarray, log_b: np.ndarray) -> np.ndarray:
+    """Rotation angle between the rotations of two half-angle log-quaternions (degrees)."""
+
+    def exp(l):
+        th = np.linalg.norm(l, axis=-1, keepdims=True)
+        s = np.where(th > 1e-12, np.sin(th) / np.maximum(th, 1e-12), 1.0)
+        return np.concatenate([np.cos(th), s * l], axis=-1)
+
+    d = np.abs(np.sum(exp(log_a) * exp(log_b), axis=-1))
+    return np.degrees(2.0 * np.arccos(np.clip(d, -1.0, 1.0)))
+
+
+@torch.no_grad()
+def localize(model, query: torch.Tensor, fov: torch.Tensor, grid_m: np.ndarray,
+             grid_pano_feat: torch.Tensor):
+    """Top-1 localisation of queries against pre-encoded grid panoramas: score every pano (max
+    class-1 anchor probability), take the best, add its Δt. Returns positions (Q,3), log_q (Q,3)
+    and the best scores (Q,)."""
+    _, feat, _, _ = model.encode_query(query)
+    g = grid_pano_feat.shape[0]
+    pos, logq, score = [], [], []
+    for i in range(query.shape[0]):
+        c = model.correlate(feat[i:i + 1].expand(g, *feat.shape[1:]), grid_pano_feat)
+        cls, _ = model.heads(c["r_star_up"])
+        s = cls[..., 1].amax(dim=1)
+        j = int(torch.argmax(s))
+        _, _, dt, lq = model.pose(c["r_star_up"][j:j + 1], fov[i:i + 1])
+        pos.append(grid_m[j] + dt[0].double().numpy())
+        logq.append(lq[0].double().numpy())
+        score.append(float(s[j]))
+    return np.array(pos), np.array(logq), np.array(score)
+
+
+@torch.no_grad()
+def validate(model, homes: list) -> dict:
+    """Top-1 recall (translation < 1 m; and < 1 m & < 30°) and medians over the < 1 m subset
+    (reference section 8), over every validation query."""
+    was_training = model.training
+    model.eval()
+    err_t, err_r = [], []
+    for h in homes:
+        pano_feat = model.encode_pano(h.grid_pano)
+        pos, logq, _ = localize(model, h.query, h.fov, h.grid_m, pano_feat)
+        err_t.append(np.linalg.norm(pos - h.position_m, axis=1))
+        err_r.append(quaternion_angle_deg(logq, h.log_q))
+    model.train(was_training)
+    err_t, err_r = np.concatenate(err_t), np.concatenate(err_r)
+    ok = err_t < 1.0
+    return {
+        "val_queries": int(err_t.size),
+        "recall_1m": float(ok.mean()),
+        "recall_1m_30deg": float((ok & (err_r < 30.0)).mean()),
+        "recall_0.5m": float((err_t < 0.5).mean()),
+        "median_t_m": float(np.median(err_t[ok])) if ok.any() else float("nan"),
+        "median_r_deg": float(np.median(err_r[ok])) if ok.any() else float("nan"),
+        "median_t_all_m": float(np.median(err_t)),
+    }
+
+
+def better(a: dict, b: dict | None) -> bool:
+    """Is validation result a better than b (recall@1m, then lower median error)?"""
+    if b is None:
+        return True
+    if a["recall_1m"] != b["recall_1m"]:
+        return a["recall_1m"] > b["recall_1m"]
+    return a["median_t_all_m"] < b["median_t_all_m"]
+
+
+# --------------------------------------------------------------------------------------------
+# Logging, checkpoints
+
+
+class Logger:
+    """Writes human-readable lines to out/train.log and stdout, metrics to out/metrics.jsonl,
+    and a one-line progress bar to stderr when it is a terminal."""
+
+    def __init__(self, out: str, total: int):
+        self.log = open(os.path.join(out, "train.log"), "a", buffering=1)
+        self.metrics = open(os.path.join(out, "metrics.jsonl"), "a", buffering=1)
+        self.total = total
+        self.tty = sys.stderr.isatty()
+        self.t0 = time.time()
+        self.s0 = None
+
+    def line(self, text: str):
+        stamp = time.strftime("%Y-%m-%d %H:%M:%S")
+        if self.tty:
+            sys.stderr.write("\r\033[K")
+        print(f"[{stamp}] {text}", flush=True)
+        self.log.write(f"[{stamp}] {text}\n")
+
+    def record(self, entry: dict):
+        self.metrics.write(json.dumps(entry) + "\n")
+
+    def progress(self, step: int, text: str):
+        if self.s0 is None:
+            self.s0, self.t0 = step, time.time()
+        if not self.tty:
+            return
+        done = step / max(self.total, 1)
+        rate = (step - self.s0) / max(time.time() - self.t0, 1e-9)
+        eta = (self.total - step) / rate if rate > 0 else float("inf")
+        bar = "#" * int(30 * done)
+        eta_s = f"{eta / 60:.0f} min" if math.isfinite(eta) else "?"
+        sys.stderr.write(f"\r\033[K[{bar:<30}] {step}/{self.total} {rate:.2f} it/s "
+                         f"eta {eta_s} {text}")
+        sys.stderr.flush()
+
+
+def save_checkpoint(path: str, **state):
+    tmp = path + ".tmp"
+    torch.save(state, tmp)
+    os.replace(tmp, path)
+
+
+def export_best(out: str, model, cfg: dict, step: int, metrics: dict):
+    """Exports the model to out/best.safetensors with the provenance in its metadata."""
+    from .export import export_model
+
+    d = data_config(cfg)
+    provenance = {
+        "training_config": json.dumps(cfg, sort_keys=True),
+        "train_home_seeds": f"[{d.train_seed_start}, {d.train_seed_start + d.train_homes})",
+        "val_home_seeds": f"[{d.val_seed_start}, {d.val_seed_start + d.val_homes})",
+        "steps": str(step),
+        "validation": json.dumps(metrics, sort_keys=True),
+    }
+    export_model(model, os.path.join(out, "best.safetensors"), provenance=provenance)
+
+
+# --------------------------------------------------------------------------------------------
+
+
+def train(cfg: dict, out: str, resume: bool = False) -> dict:
+    """Runs (or resumes) a training run; returns the best validation metrics."""
+    os.makedirs(out, exist_ok=True)
+    tc = cfg["train"]
+    torch.set_num_threads(int(tc["threads"]))
+    torch.manual_seed(int(cfg["seed"]))
+    dcfg = data_config(cfg)
+    model = build_model(cfg["model"])
+    model.train()
+    query_size = int(model.config.query_size) if hasattr(model, "config") else 128
+    criterion = model.gnn_loss  # the learned loss weights, optimised with the network
+    opt = torch.optim.Adam(model.parameters(), lr=float(tc["lr"]))
+    sched = torch.optim.lr_scheduler.MultiStepLR(opt, milestones(cfg), gamma=float(tc["gamma"]))
+    steps = int(tc["steps"])
+    step, best = 0, None
+    last = os.path.join(out, "last.pt")
+    log = Logger(out, steps)
+    if resume:
+        if not os.path.exists(last):
+            raise FileNotFoundError(f"--resume: {last} does not exist")
+        ck = torch.load(last, map_location="cpu")
+        model.load_state_dict(ck["model"])
+        opt.load_state_dict(ck["optimizer"])
+        sched.load_state_dict(ck["scheduler"])
+        step, best = int(ck["step"]), ck.get("best")
+        log.line(f"resumed from {last} at step {step} (best {best})")
+    else:
+        with open(os.path.join(out, "config.yaml"), "w") as f:
+            yaml.safe_dump(cfg, f, sort_keys=False)
+        log.line(f"config: {json.dumps(cfg)}")
+
+    batches = data_mod.OnlineBatches(dcfg, query_size, int(tc["batch_size"]), int(cfg["seed"]),
+                                     augment=bool(tc["augment"]))
+    t_val = time.time()
+    val_homes = data_mod.validation_set(dcfg, query_size, int(cfg["seed"]))
+    log.line(f"validation set: {len(val_homes)} homes, "
+             f"{sum(h.query.shape[0] for h in val_homes)} queries, "
+             f"{sum(len(h.grid_m) for h in val_homes)} grid panoramas "
+             f"({time.time() - t_val:.1f} s)")
+
+    def checkpoint():
+        save_checkpoint(last, model=model.state_dict(), optimizer=opt.state_dict(), scheduler=sched.state_dict(), step=step,
+                        best=best, config=cfg)
+
+    t_data = t_step = 0.0
+    window = 0
+    sums: dict = {}
+    while step < steps:
+        t0 = time.time()
+        b = batches.batch(step)
+        t1 = time.time()
+        out_b = forward_batch(model, b)
+        terms = batch_losses(model, criterion, b, out_b, bool(tc["decoder_loss"]))
+        total = criterion(terms)
+        opt.zero_grad(set_to_none=True)
+        total.backward()
+        opt.step()
+        sched.step()
+        step += 1
+        t2 = time.time()
+        t_data += t1 - t0
+        t_step += t2 - t1
+        window += 1
+        for name, v in terms.items():
+            sums[name] = sums.get(name, 0.0) + float(v)
+        sums["total"] = sums.get("total", 0.0) + float(total)
+        log.progress(step, f"loss {float(total):.3f}")
+        if step % int(tc["log_every"]) == 0 or step == steps:
+            means = {k: v / window for k, v in sums.items()}
+            entry = {"step": step, "lr": sched.get_last_lr()[0],
+                     "data_s": t_data / window, "step_s": t_step / window, **means}
+            log.record(entry)
+            log.line(f"step {step}/{steps} " + " ".join(
+                f"{k} {v:.4f}" for k, v in means.items()) +
+                f" | lr {entry['lr']:.2e} data {entry['data_s']:.3f}s "
+                f"train {entry['step_s']:.3f}s")
+            t_data = t_step = 0.0
+            window = 0
+            sums = {}
+        if step % int(tc["val_every"]) == 0 or step == steps:
+            t_v = time.time()
+            metrics = validate(model, val_homes)
+            log.record({"step": step, "validation": metrics})
+            improved = better(metrics, best)
+            log.line(f"validation at step {step}: " + " ".join(
+                f"{k} {v:.4g}" for k, v in metrics.items()) +
+                f" ({time.time() - t_v:.1f} s){' (best)' if improved else ''}")
+            if improved:
+                best = dict(metrics, step=step)
+                save_checkpoint(os.path.join(out, "best.pt"), model=model.state_dict(),
+                                step=step, metrics=best, config=cfg)
+                export_best(out, model, cfg, step, best)
+            checkpoint()
+        elif step % int(tc["ckpt_every"]) == 0:
+            checkpoint()
+    checkpoint()
+    log.line(f"done: {step} steps, best {best}")
+    return best
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--config", required=True, help="training YAML (python/configs/*.yaml)")
+    ap.add_argument("--out", required=True, help="run directory (checkpoints, logs, export)")
+    ap.add_argument("--resume", action="store_true", help="continue from OUT/last.pt")
+    ap.add_argument("--steps", type=int, help="override train.steps")
+    args = ap.parse_args(argv)
+    if args.resume and os.path.exists(os.path.join(args.out, "config.yaml")):
+        cfg = load_config(os.path.join(args.out, "config.yaml"))
+    else:
+        cfg = load_config(args.config)
+    if args.steps is not None:
+        cfg["train"]["steps"] = args.steps
+    train(cfg, args.out, resume=args.resume)
+
+
+if __name__ == "__main__":
+    main()
