@@ -1,0 +1,88 @@
+# SPDX-License-Identifier: Apache-2.0
+"""Trainer pieces that need no compiled module: configs, schedule, augmentation, metrics."""
+import os
+
+import numpy as np
+import pytest
+import torch
+
+from spvloc_train import data as data_mod
+from spvloc_train import train as train_mod
+
+CONFIGS = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "configs")
+
+
+@pytest.mark.parametrize("name", ["mini.yaml", "paper.yaml"])
+def test_shipped_configs_parse(name):
+    cfg = train_mod.load_config(os.path.join(CONFIGS, name))
+    d = train_mod.data_config(cfg)
+    assert d.train_homes > 0 and d.val_homes > 0
+    # Training and validation homes are disjoint seed ranges.
+    assert d.train_seed_start + d.train_homes <= d.val_seed_start
+    assert cfg["train"]["lr"] == pytest.approx(2.5e-4)
+
+
+def test_unknown_key_is_rejected(tmp_path):
+    p = tmp_path / "bad.yaml"
+    p.write_text("model: mini\ntrain:\n  batchsize: 3\n")
+    with pytest.raises(ValueError, match="train.batchsize"):
+        train_mod.load_config(str(p))
+
+
+def test_overlapping_seeds_are_rejected():
+    with pytest.raises(ValueError, match="overlap"):
+        data_mod.DataConfig(train_seed_start=0, train_homes=100, val_seed_start=50)
+
+
+def test_schedule_matches_reference_fractions():
+    # Reference: gamma 0.5 at epochs 12 and 18 of 25.
+    cfg = {"train": {"steps": 2500, "milestones": [12 / 25, 18 / 25]}}
+    assert train_mod.milestones(cfg) == [1200, 1800]
+    p = torch.nn.Parameter(torch.zeros(1))
+    opt = torch.optim.Adam([p], lr=2.5e-4)
+    sched = torch.optim.lr_scheduler.MultiStepLR(opt, train_mod.milestones(cfg), gamma=0.5)
+    lrs = []
+    for _ in range(2500):
+        lrs.append(sched.get_last_lr()[0])
+        opt.step()
+        sched.step()
+    assert lrs[1199] == pytest.approx(2.5e-4)
+    assert lrs[1200] == pytest.approx(1.25e-4)
+    assert lrs[1800] == pytest.approx(6.25e-5)
+
+
+def test_augmentation_keeps_shape_and_range_and_normalisation():
+    torch.manual_seed(0)
+    x = torch.rand(6, 3, 32, 32)
+    y = data_mod.QueryAugmentation(True)(x)
+    assert y.shape == x.shape
+    assert float(y.min()) >= 0.0 and float(y.max()) <= 1.0
+    assert torch.equal(data_mod.QueryAugmentation(False)(x), x)
+    n = data_mod.normalise_query(torch.full((1, 3, 2, 2), 0.485))
+    assert float(n[0, 0].abs().max()) < 1e-6
+    assert float(n[0, 1, 0, 0]) == pytest.approx((0.485 - 0.456) / 0.224, rel=1e-5)
+
+
+def test_augmentation_changes_some_images():
+    torch.manual_seed(1)
+    x = torch.rand(40, 3, 16, 16)
+    y = data_mod.QueryAugmentation(True)(x)
+    changed = [(not torch.allclose(a, b)) for a, b in zip(x, y)]
+    # P(no transform) = 0.67^3 * 0.8 ~ 0.24: most, but not all, images change.
+    assert 10 < sum(changed) < 40
+
+
+def test_quaternion_angle():
+    a = np.zeros((1, 3))
+    b = np.array([[0.0, 0.0, np.radians(15.0)]])  # half angle 15 deg -> rotation 30 deg
+    assert train_mod.quaternion_angle_deg(a, b)[0] == pytest.approx(30.0, abs=1e-6)
+    assert train_mod.quaternion_angle_deg(b, b)[0] == pytest.approx(0.0, abs=1e-4)
+
+
+def test_better_prefers_recall_then_error():
+    a = {"recall_1m": 0.5, "median_t_all_m": 2.0}
+    b = {"recall_1m": 0.4, "median_t_all_m": 0.1}
+    assert train_mod.better(a, b) and not train_mod.better(b, a)
+    assert train_mod.better(a, None)
+    c = {"recall_1m": 0.5, "median_t_all_m": 1.0}
+    assert train_mod.better(c, a)

@@ -1,0 +1,186 @@
+# SPDX-License-Identifier: Apache-2.0
+"""The compiled sample synthesis (spvloc_py.make_batch): shapes, invariants, determinism."""
+import numpy as np
+import pytest
+import torch
+
+from spvloc_train import data as data_mod
+from spvloc_train import pose as pose_mod
+
+try:
+    sp = data_mod.import_binding()
+except ImportError as e:  # pragma: no cover - CI builds the module
+    pytest.skip(f"spvloc_py not built: {e}", allow_module_level=True)
+
+SEEDS = [11, 12, 13, 14, 15, 16]
+K = 5
+
+
+@pytest.fixture(scope="module")
+def batch():
+    return sp.make_batch(SEEDS, 2024, threads=2)
+
+
+def test_shapes_and_dtypes(batch):
+    b = len(SEEDS)
+    expect = {
+        "query_rgb": ((b, 128, 128, 3), np.uint8),
+        "query_semantic": ((b, 128, 128), np.uint8),
+        "query_normal": ((b, 128, 128, 3), np.float32),
+        "fov_rad": ((b,), np.float32),
+        "query_position": ((b, 3), np.float32),
+        "query_rotation": ((b, 3, 3), np.float32),
+        "log_q": ((b, 3), np.float32),
+        "pano_semantic": ((b, K, 128, 256), np.uint8),
+        "viewport_mask": ((b, K, 128, 256), np.uint8),
+        "box": ((b, K, 4), np.float32),
+        "box_label": ((b, K), np.int32),
+        "delta_t": ((b, K, 3), np.float32),
+        "near": ((b, K), np.uint8),
+    }
+    for name, (shape, dtype) in expect.items():
+        assert batch[name].shape == shape, name
+        assert batch[name].dtype == dtype, name
+    assert list(batch["home_seed"]) == SEEDS
+    assert batch["pano_semantic"].max() <= 5 and batch["query_semantic"].max() <= 5
+    assert set(np.unique(batch["viewport_mask"])) <= {0, 1}
+
+
+def test_deterministic_per_seed_and_thread_count():
+    a = sp.make_batch(SEEDS[:3], 7, threads=1)
+    b = sp.make_batch(SEEDS[:3], 7, threads=2)
+    for k in a:
+        assert np.array_equal(a[k], b[k]), k
+    c = sp.make_batch(SEEDS[:3], 8, threads=2)
+    assert not np.array_equal(a["query_position"], c["query_position"])
+
+
+def test_query_ranges(batch):
+    fov = np.degrees(batch["fov_rad"])
+    assert np.all((fov >= 45) & (fov <= 135))
+    ypr = batch["ypr_deg"]
+    assert np.all(np.abs(ypr[:, 1:]) <= 10)
+    assert np.allclose(ypr[:, 1:], np.round(ypr[:, 1:]), atol=1e-4)  # integer pitch/roll
+    z = batch["query_position"][:, 2]
+    assert np.all((z >= 1.2 - 1e-5) & (z <= 1.8 + 1e-5))
+
+
+def test_filter_holds_for_accepted_queries(batch):
+    for sem, ok in zip(batch["query_semantic"], batch["passed_filter"]):
+        if not ok:
+            continue
+        f = np.bincount(sem.ravel(), minlength=6) / sem.size
+        assert f[0] < 0.05 and (f[1:] > 0.002).sum() >= 3 and f[4] < 0.7 and f[5] < 0.7
+    assert batch["passed_filter"].mean() > 0.5
+
+
+def test_mask_lies_inside_box(batch):
+    w = 256
+    masks, boxes, labels = batch["viewport_mask"], batch["box"], batch["box_label"]
+    positives = 0
+    for i in range(masks.shape[0]):
+        for k in range(K):
+            m, (x1, y1, x2, y2), lab = masks[i, k], boxes[i, k], labels[i, k]
+            rows, cols = np.nonzero(m)
+            if lab == 0:
+                assert rows.size == 0 and not boxes[i, k].any()
+                continue
+            positives += 1
+            assert rows.min() == y1 and rows.max() == y2
+            unwrapped = np.where(cols < x1, cols + w, cols)  # columns left of x1 wrap past W
+            assert unwrapped.min() >= x1 and unwrapped.max() <= x2
+            assert x2 < 2 * w and (x2 < w or cols.min() < x1)
+    assert positives >= masks.shape[0]  # most near samples see the query's view
+
+
+def test_far_sample_in_other_room_has_empty_mask(batch):
+    far = batch["near"] == 0
+    other_room = batch["pano_room"] != batch["query_room"][:, None]
+    sel = far & other_room
+    assert sel.any(), "expected some far samples in another room"
+    assert not batch["viewport_mask"][sel].any()
+    assert np.all(batch["box_label"][sel] == 0)
+    assert not batch["box"][sel].any()
+
+
+def test_reference_placement(batch):
+    q = batch["query_position"][:, None, :]
+    p = batch["pano_position"]
+    d = q - p
+    near = batch["near"].astype(bool)
+    assert np.all(near[:, :4]) and not near[:, 4].any()
+    # Near: in the query's room, inside the +-1.4 x +-1.4 x +-0.3 m box.
+    assert np.all(batch["pano_room"][near] == np.repeat(batch["query_room"], 4))
+    assert np.all(np.abs(d[near]) <= np.array([1.4, 1.4, 0.3]) + 1e-5)
+    # Far: same height as the query; >= 1.4 m away unless the home is too small.
+    assert np.allclose(d[~near][:, 2], 0.0, atol=1e-5)
+    assert (np.linalg.norm(d[~near], axis=1) >= 1.4).mean() >= 0.8
+
+
+def test_targets_consistent_with_poses(batch):
+    # delta_t = query - pano in metres, world axes.
+    d = batch["query_position"][:, None, :] - batch["pano_position"]
+    assert np.allclose(batch["delta_t"], d, atol=1e-5)
+    # log_q: half-angle log of R_w2c = (R_cv diag(1, -1, -1))^T, w >= 0.
+    r = torch.from_numpy(batch["query_rotation"]).double()
+    assert torch.allclose(r @ r.transpose(1, 2), torch.eye(3, dtype=r.dtype).expand_as(r),
+                          atol=1e-5)
+    w2c = (r @ torch.diag(torch.tensor([1.0, -1.0, -1.0], dtype=r.dtype))).transpose(1, 2)
+    log_q = pose_mod.quaternion_log(pose_mod.matrix_to_quaternion(w2c))
+    assert np.allclose(log_q.numpy(), batch["log_q"], atol=1e-4)
+    # Yaw of the forward axis equals the drawn yaw.
+    f = batch["query_rotation"][:, :, 2]
+    yaw = np.degrees(np.arctan2(f[:, 0], f[:, 1]))
+    diff = (yaw - batch["ypr_deg"][:, 0] + 180) % 360 - 180
+    pitch_roll_small = np.abs(batch["ypr_deg"][:, 1]) < 1e-6
+    assert np.allclose(diff[pitch_roll_small], 0.0, atol=1e-3)
+    assert np.all(np.abs(diff) < 12.0)
+
+
+def test_query_normals_are_camera_frame(batch):
+    sem, n, r = batch["query_semantic"], batch["query_normal"], batch["query_rotation"]
+    hit = sem > 0
+    assert np.allclose(np.linalg.norm(n[hit], axis=-1), 1.0, atol=1e-4)
+    assert not n[~hit].any()
+    # Camera frame [right, up, forward] -> OpenCV (x, -y, z) -> world via R.
+    cv = n * np.array([1.0, -1.0, 1.0], np.float32)
+    world = np.einsum("bij,bhwj->bhwi", r, cv)
+    assert np.all(world[sem == 1][:, 2] > 0.99)  # floors face up
+    assert np.all(world[sem == 2][:, 2] < -0.99)  # ceilings face down
+
+
+def test_batch_matches_the_renderers(batch):
+    i = 0
+    home = sp.Home(SEEDS[i])
+    pos = batch["query_position"][i].astype(np.float64)
+    yaw, pitch, roll = (float(v) for v in batch["ypr_deg"][i])
+    fov = float(np.degrees(batch["fov_rad"][i]))
+    sem = home.render_perspective(pos.tolist(), yaw, pitch, roll, fov, 128)
+    assert (sem == batch["query_semantic"][i]).mean() > 0.99
+    for k in range(K):
+        p = batch["pano_position"][i, k].astype(np.float64).tolist()
+        pano = home.render_semantic_panorama(p)
+        assert (pano == batch["pano_semantic"][i, k]).mean() > 0.99
+        mask, box = home.viewport(pos.tolist(), yaw, pitch, roll, fov, 128, p)
+        agree = (mask == batch["viewport_mask"][i, k]).mean()
+        assert agree > 0.99
+
+
+def test_grid_positions_lie_in_rooms():
+    home = sp.Home(3)
+    grid = home.grid(1.0, 1.4)
+    assert len(grid) > 0
+    for x, y, z in grid:
+        assert home.room_at(x, y) >= 0 and z == pytest.approx(1.4)
+
+
+def test_training_tensors(batch):
+    t = data_mod.to_training_tensors(batch, data_mod.QueryAugmentation(True))
+    b = len(SEEDS)
+    assert t["query"].shape == (b, 3, 128, 128)
+    assert t["pano"].shape == (b * K, 1, 128, 256)
+    assert t["mask"].shape == (b * K, 128, 256)
+    assert t["query_normal"].shape == (b, 3, 128, 128)
+    assert t["query_semantic"].dtype == torch.int64
+    assert t["near"].dtype == torch.bool and int(t["near"].sum()) == 4 * b
+    assert abs(float(t["query"].mean())) < 2.0
