@@ -17,6 +17,19 @@ g::Pose camera(const Eigen::Vector3d& offset, double yaw_deg, double pitch_deg =
                          {deg_to_rad(yaw_deg), deg_to_rad(pitch_deg), 0.0});
 }
 
+/// Checks every field of a recall table against hand-computed values.
+void check_table(const g::RecallTable& actual, const g::RecallTable& expected) {
+    CHECK(actual.recall_10cm == doctest::Approx(expected.recall_10cm));
+    CHECK(actual.recall_25cm == doctest::Approx(expected.recall_25cm));
+    CHECK(actual.recall_50cm == doctest::Approx(expected.recall_50cm));
+    CHECK(actual.recall_1m == doctest::Approx(expected.recall_1m));
+    CHECK(actual.recall_1m_5deg == doctest::Approx(expected.recall_1m_5deg));
+    CHECK(actual.recall_1m_10deg == doctest::Approx(expected.recall_1m_10deg));
+    CHECK(actual.recall_1m_30deg == doctest::Approx(expected.recall_1m_30deg));
+    CHECK(actual.median_terr_cm == doctest::Approx(expected.median_terr_cm));
+    CHECK(actual.median_rerr_deg == doctest::Approx(expected.median_rerr_deg));
+}
+
 } // namespace
 
 TEST_SUITE("geometry") {
@@ -60,41 +73,41 @@ TEST_SUITE("geometry") {
         const g::MetricsTable m = g::evaluate_poses(est, gt);
         CHECK(m.query_count == 7);
 
-        const g::RecallTable& t6 = m.pose_6d;
-        CHECK(t6.recall_10cm == doctest::Approx(1.0 / 7));
-        CHECK(t6.recall_25cm == doctest::Approx(2.0 / 7));
-        CHECK(t6.recall_50cm == doctest::Approx(2.0 / 7));
-        CHECK(t6.recall_1m == doctest::Approx(4.0 / 7));
-        CHECK(t6.recall_1m_5deg == doctest::Approx(1.0 / 7));
-        CHECK(t6.recall_1m_10deg == doctest::Approx(1.0 / 7));
-        CHECK(t6.recall_1m_30deg == doctest::Approx(3.0 / 7));
-        CHECK(t6.median_terr_cm == doctest::Approx(35.0));  // {5, 20, 50, 75}
-        CHECK(t6.median_rerr_deg == doctest::Approx(16.0)); // {3, 12, 20, 40}
+        constexpr double n = 7.0;
+        check_table(m.pose_6d, {.recall_10cm = 1 / n,
+                                .recall_25cm = 2 / n,
+                                .recall_50cm = 2 / n, // q2 is exactly 0.5 m
+                                .recall_1m = 4 / n,   // q4 is exactly 1 m
+                                .recall_1m_5deg = 1 / n,
+                                .recall_1m_10deg = 1 / n,
+                                .recall_1m_30deg = 3 / n,
+                                .median_terr_cm = 35.0,    // {5, 20, 50, 75}
+                                .median_rerr_deg = 16.0}); // {3, 12, 20, 40}
 
         // q1's 2nd estimate (0.1 m) must not count for top-1.
-        const g::RecallTable& t2 = m.pose_2d;
-        CHECK(t2.recall_10cm == doctest::Approx(2.0 / 7));
-        CHECK(t2.recall_25cm == doctest::Approx(3.0 / 7));
-        CHECK(t2.recall_50cm == doctest::Approx(3.0 / 7));
-        CHECK(t2.recall_1m == doctest::Approx(4.0 / 7));
-        CHECK(t2.recall_1m_5deg == doctest::Approx(2.0 / 7));
-        CHECK(t2.recall_1m_10deg == doctest::Approx(2.0 / 7));
-        CHECK(t2.recall_1m_30deg == doctest::Approx(3.0 / 7));
-        CHECK(t2.median_terr_cm == doctest::Approx(12.5)); // {0, 5, 20, 75}
-        CHECK(t2.median_rerr_deg == doctest::Approx(7.5)); // {0, 3, 12, 40}
+        check_table(m.pose_2d, {.recall_10cm = 2 / n,
+                                .recall_25cm = 3 / n,
+                                .recall_50cm = 3 / n,
+                                .recall_1m = 4 / n,
+                                .recall_1m_5deg = 2 / n,
+                                .recall_1m_10deg = 2 / n,
+                                .recall_1m_30deg = 3 / n,
+                                .median_terr_cm = 12.5,   // {0, 5, 20, 75}
+                                .median_rerr_deg = 7.5}); // {0, 3, 12, 40}
 
         // Top-3 picks the least translation error among the first 3 and keeps its rotation:
         // q0 0.05/3, q1 0.1/1, q2 0.5/20, q3 0.75/40, q4 0.25/7, q5 0.125/50, q6 none.
-        const g::RecallTable& t3 = m.top3_6d;
-        CHECK(m.top3_recall_1m() == doctest::Approx(6.0 / 7));
-        CHECK(t3.recall_10cm == doctest::Approx(1.0 / 7));
-        CHECK(t3.recall_25cm == doctest::Approx(3.0 / 7));
-        CHECK(t3.recall_50cm == doctest::Approx(4.0 / 7));
-        CHECK(t3.recall_1m_5deg == doctest::Approx(2.0 / 7));
-        CHECK(t3.recall_1m_10deg == doctest::Approx(3.0 / 7));
-        CHECK(t3.recall_1m_30deg == doctest::Approx(4.0 / 7));
-        CHECK(t3.median_terr_cm == doctest::Approx(18.75)); // {5, 10, 12.5, 25, 50, 75}
-        CHECK(t3.median_rerr_deg == doctest::Approx(13.5)); // {1, 3, 7, 20, 40, 50}
+        // 0.1 and 0.25 are hit exactly, so q1 misses 10 cm and q4 misses 25 cm.
+        CHECK(m.top3_recall_1m() == doctest::Approx(6 / n));
+        check_table(m.top3_6d, {.recall_10cm = 1 / n,
+                                .recall_25cm = 3 / n,
+                                .recall_50cm = 4 / n,
+                                .recall_1m = 6 / n,
+                                .recall_1m_5deg = 2 / n,
+                                .recall_1m_10deg = 3 / n,
+                                .recall_1m_30deg = 4 / n,
+                                .median_terr_cm = 18.75,   // {5, 10, 12.5, 25, 50, 75}
+                                .median_rerr_deg = 13.5}); // {1, 3, 7, 20, 40, 50}
     }
 
     TEST_CASE("geometry/metrics: empty input, no query within 1 m, mismatched counts") {
