@@ -1,9 +1,26 @@
-"""Training losses of SPVLoc (official section 4)."""
+"""Training losses of SPVLoc (official section 4).
+
+The focal and box-regression losses follow the RetinaNet implementation the reference adapted
+(yhenon/pytorch-retinanet): per sample, IoU of every anchor with the GT boxes; IoU < 0.4 is
+negative, IoU >= 0.5 positive (one-hot on the GT label), in between ignored.
+"""
 
 from __future__ import annotations
 
+from typing import Dict, Mapping, Optional, Tuple
+
 import torch
+import torch.nn.functional as F
 from torch import nn
+
+from .anchors import box_iou, encode_boxes, generate_anchors
+
+FOCAL_ALPHA = 0.25
+FOCAL_GAMMA = 2.0
+PROB_CLAMP = 1e-4
+IOU_NEGATIVE = 0.4  # IoU below: negative
+IOU_POSITIVE = 0.5  # IoU at or above: positive
+SMOOTH_L1_BETA = 1.0 / 9.0
 
 #: The reference's learned loss weights, in state-dict order.
 LOSS_WEIGHT_NAMES = (
@@ -19,11 +36,174 @@ LOSS_WEIGHT_NAMES = (
     "sa_decode_semantics",
 )
 
+#: Loss term -> its weight parameter. sax, sax_3 and sa_l2 weigh losses that are identically 0.
+TERM_WEIGHTS = {
+    "classification": "sa_classification",
+    "regression": "sa_regression",
+    "mask": "sa_mask",
+    "translation": "sax_2",
+    "rotation": "saq",
+    "decode_layout": "sa_decode_layout",
+    "decode_semantics": "sa_decode_semantics",
+}
+_BARE_WEIGHTS = ("sax", "sax_3", "sa_l2")
+_ADDED_WHEN_NONZERO = ("decode_layout", "decode_semantics")
+
+
+def focal_loss(
+    cls_prob: torch.Tensor,
+    reg: torch.Tensor,
+    anchors: torch.Tensor,
+    annotations: torch.Tensor,
+) -> Tuple[torch.Tensor, torch.Tensor]:
+    """RetinaNet focal loss and box regression loss, each averaged over the batch.
+
+    cls_prob (P, N, C) sigmoid probabilities; reg (P, N, 4) raw deltas; anchors (N, 4);
+    annotations (P, M, 5) rows (x1, y1, x2, y2, label), label -1 marks padding.
+    Classification: sum over anchors and classes of alpha_t (1 - p_t)^gamma BCE, divided by
+    max(#positives, 1). Regression: smooth-L1 (beta 1/9) on the positives' encoded targets,
+    averaged over elements; 0 for a sample without positives.
+    """
+    cls_losses, reg_losses = [], []
+    for j in range(cls_prob.shape[0]):
+        p = torch.clamp(cls_prob[j], PROB_CLAMP, 1.0 - PROB_CLAMP)
+        ann = annotations[j]
+        ann = ann[ann[:, 4] != -1]
+        targets = torch.zeros_like(p)
+        positive = torch.zeros(p.shape[0], dtype=torch.bool, device=p.device)
+        if ann.shape[0] > 0:
+            iou_max, iou_arg = box_iou(anchors, ann[:, :4]).max(dim=1)
+            assigned = ann[iou_arg]
+            targets = torch.full_like(p, -1.0)
+            targets[iou_max < IOU_NEGATIVE] = 0.0
+            positive = iou_max >= IOU_POSITIVE
+            targets[positive] = 0.0
+            targets[positive, assigned[positive, 4].long()] = 1.0
+        alpha = torch.where(targets == 1.0, FOCAL_ALPHA, 1.0 - FOCAL_ALPHA)
+        weight = alpha * torch.where(targets == 1.0, 1.0 - p, p) ** FOCAL_GAMMA
+        bce = -(targets * torch.log(p) + (1.0 - targets) * torch.log(1.0 - p))
+        loss = torch.where(targets != -1.0, weight * bce, torch.zeros_like(bce))
+        num_pos = positive.sum().to(p.dtype)
+        cls_losses.append(loss.sum() / torch.clamp(num_pos, min=1.0))
+        if positive.any():
+            t = encode_boxes(anchors[positive], assigned[positive, :4])
+            diff = torch.abs(t - reg[j][positive])
+            smooth = torch.where(
+                diff <= SMOOTH_L1_BETA, 0.5 * diff * diff / SMOOTH_L1_BETA, diff - 0.5 * SMOOTH_L1_BETA
+            )
+            reg_losses.append(smooth.mean())
+        else:
+            reg_losses.append(reg.new_zeros(()))
+    return torch.stack(cls_losses).mean(), torch.stack(reg_losses).mean()
+
+
+def mask_loss(mask_logits: torch.Tensor, gt_mask: torch.Tensor) -> torch.Tensor:
+    """BCE-with-logits (mean) between (P, 1, H, W) or (P, H, W) logits and a binary mask."""
+    return F.binary_cross_entropy_with_logits(
+        mask_logits.reshape(gt_mask.shape), gt_mask.to(mask_logits.dtype)
+    )
+
+
+def normals_loss(pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+    """1 - mean over batch and pixels of (cos_sim(pred, target) + 1) / 2, cosine over channels."""
+    return 1.0 - ((F.cosine_similarity(pred, target, dim=1) + 1.0) / 2.0).mean()
+
+
+def semantics_loss(logits: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+    """Cross-entropy (mean) of (B, K, H, W) logits against (B, h, w) class ids.
+
+    Targets are resized to the logits' resolution with nearest interpolation (a no-op when the
+    sizes agree, as in the reference).
+    """
+    if tuple(target.shape[-2:]) != tuple(logits.shape[-2:]):
+        target = F.interpolate(target[:, None].float(), size=logits.shape[-2:], mode="nearest")
+        target = target[:, 0]
+    return F.cross_entropy(logits, target.long())
+
+
+def pose_losses(
+    delta_t: torch.Tensor,
+    log_q: torch.Tensor,
+    gt_delta_t: torch.Tensor,
+    gt_log_q: torch.Tensor,
+    near: torch.Tensor,
+) -> Tuple[torch.Tensor, torch.Tensor]:
+    """L1 (mean) on translation (metres) and on the absolute log-quaternion, near samples only.
+
+    Far samples enter the focal and mask losses but not the pose losses. Without any near
+    sample both are 0.
+    """
+    if not bool(near.any()):
+        zero = delta_t.sum() * 0.0
+        return zero, zero
+    return F.l1_loss(delta_t[near], gt_delta_t[near]), F.l1_loss(log_q[near], gt_log_q[near])
+
+
+def spvloc_losses(
+    cls: torch.Tensor,
+    reg: torch.Tensor,
+    mask_logits: torch.Tensor,
+    delta_t: torch.Tensor,
+    log_q: torch.Tensor,
+    layout: Optional[torch.Tensor],
+    gt_box: torch.Tensor,
+    gt_label: torch.Tensor,
+    gt_mask: torch.Tensor,
+    gt_delta_t: torch.Tensor,
+    near: torch.Tensor,
+    gt_log_q: torch.Tensor,
+    gt_normal: Optional[torch.Tensor] = None,
+    gt_semantic: Optional[torch.Tensor] = None,
+    anchors: Optional[torch.Tensor] = None,
+) -> Dict[str, torch.Tensor]:
+    """All loss terms of one batch of P (query, panorama) pairs, keyed as TERM_WEIGHTS.
+
+    gt_box (P, 4) pano pixels (x2 may exceed 256 across the seam), gt_label (P,) 1 for a
+    non-empty viewport and 0 for the empty box; gt_mask (P, H, W); gt_delta_t (P, 3) metres;
+    near (P,) bool; gt_log_q (P, 3) the query's absolute log-quaternion repeated per pair.
+    layout (B, 9, S, S) with gt_normal (B, 3, S, S) and gt_semantic (B, S, S) adds the query
+    decoder terms; layout None leaves them out. anchors default to the reference 8x18 grid.
+    """
+    if anchors is None:
+        anchors = generate_anchors().to(cls.device)
+    annotations = torch.cat([gt_box.to(cls.dtype), gt_label.to(cls.dtype)[:, None]], dim=1)
+    terms: Dict[str, torch.Tensor] = {}
+    terms["classification"], terms["regression"] = focal_loss(cls, reg, anchors, annotations[:, None])
+    terms["mask"] = mask_loss(mask_logits, gt_mask)
+    terms["translation"], terms["rotation"] = pose_losses(
+        delta_t, log_q, gt_delta_t, gt_log_q, near.bool()
+    )
+    if layout is not None:
+        if gt_normal is None or gt_semantic is None:
+            raise ValueError("layout given without gt_normal and gt_semantic")
+        terms["decode_layout"] = normals_loss(layout[:, :3], gt_normal)
+        terms["decode_semantics"] = semantics_loss(layout[:, 3:], gt_semantic)
+    return terms
+
 
 class MultiLossCriterion(nn.Module):
-    """Kendall-style learned weighting: 10 scalar log-variances s, all starting at 0."""
+    """Kendall-style learned weighting: 10 scalar log-variances s, all starting at 0.
+
+    total = sum over terms of exp(-s) L + s, plus the bare sax + sax_3 + sa_l2 (their losses are
+    identically 0 in the reference); the decode terms are added only when non-zero.
+    """
 
     def __init__(self):
         super().__init__()
         for name in LOSS_WEIGHT_NAMES:
             setattr(self, name, nn.Parameter(torch.zeros(1)))
+
+    def forward(self, terms: Mapping[str, torch.Tensor]) -> torch.Tensor:
+        unknown = sorted(set(terms) - set(TERM_WEIGHTS))
+        if unknown:
+            raise ValueError(f"unknown loss terms {unknown}; expected {sorted(TERM_WEIGHTS)}")
+        total = sum(getattr(self, name) for name in _BARE_WEIGHTS)
+        for term, name in TERM_WEIGHTS.items():
+            if term not in terms:
+                continue
+            loss = terms[term]
+            if term in _ADDED_WHEN_NONZERO and float(loss.detach()) == 0.0:
+                continue
+            s = getattr(self, name)
+            total = total + torch.exp(-s) * loss + s
+        return total.reshape(())
