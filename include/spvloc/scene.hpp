@@ -3,6 +3,7 @@
 #pragma once
 
 #include <spvloc/scene/builder.hpp>
+#include <spvloc/scene/s3d.hpp>
 #include <spvloc/scene/scene.hpp>
 #include <spvloc/scene/synth.hpp>
 #include <spvloc/scene/triangulate.hpp>

@@ -313,15 +313,6 @@ inline std::vector<FurnitureKind> furniture_for(const std::string& type) {
     return {cabinet};
 }
 
-/// NYU-40 class ids Structured3D uses in bbox_3d.json.
-inline int nyu40_class(const std::string& category) {
-    static const std::map<std::string, int> ids{{"cabinet", 3}, {"bed", 4},   {"chair", 5},
-                                                {"sofa", 6},    {"table", 7}, {"desk", 14},
-                                                {"shelves", 15}};
-    const auto it = ids.find(category);
-    return it == ids.end() ? 40 : it->second;
-}
-
 } // namespace synth_detail
 
 /// Generates a plausible home for `seed`: 1-10 rooms of orthogonal (rectangular, L-shaped and

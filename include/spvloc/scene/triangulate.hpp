@@ -352,6 +352,26 @@ class EarClipper {
     return sum;
 }
 
+/// Whether two non-adjacent edges of a 2-D loop cross properly (touching does not count).
+[[nodiscard]] inline bool loop_self_intersects(const std::vector<Eigen::Vector2d>& loop) {
+    auto orient = [](const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Eigen::Vector2d& c) {
+        const double v = (b - a).x() * (c - a).y() - (b - a).y() * (c - a).x();
+        return v > 0 ? 1 : v < 0 ? -1 : 0;
+    };
+    const std::size_t n = loop.size();
+    for (std::size_t i = 0; i < n; ++i)
+        for (std::size_t j = i + 2; j < n; ++j) {
+            if (i == 0 && j == n - 1)
+                continue;
+            const auto &a = loop[i], &b = loop[(i + 1) % n], &c = loop[j], &d = loop[(j + 1) % n];
+            const int o1 = orient(a, b, c), o2 = orient(a, b, d), o3 = orient(c, d, a),
+                      o4 = orient(c, d, b);
+            if (o1 * o2 < 0 && o3 * o4 < 0)
+                return true;
+        }
+    return false;
+}
+
 } // namespace detail
 
 /// Area of a planar 3-D loop in square metres.
@@ -426,6 +446,9 @@ triangulate_planar(const std::vector<Eigen::Vector3d>& outer,
         scale = std::max(scale, p.cwiseAbs().maxCoeff());
     if (expected <= 1e-12 * std::max(1.0, scale * scale))
         throw format_error(what + ": degenerate polygon (zero area)");
+    if (detail::loop_self_intersects(outer2) ||
+        std::any_of(holes2.begin(), holes2.end(), detail::loop_self_intersects))
+        throw format_error(what + ": self-intersecting loop");
     result.triangles = detail::EarClipper{}.run(outer2, holes2);
     double got = 0.0;
     std::vector<Eigen::Vector2d> all = outer2;
