@@ -104,8 +104,19 @@ def mask_loss(mask_logits: torch.Tensor, gt_mask: torch.Tensor) -> torch.Tensor:
     )
 
 
+def _resize_nearest(target: torch.Tensor, size) -> torch.Tensor:
+    """(B, C, h, w) decoder targets at the decoder resolution (nearest; no-op at equal size)."""
+    if tuple(target.shape[-2:]) == tuple(size):
+        return target
+    return F.interpolate(target.float(), size=tuple(size), mode="nearest")
+
+
 def normals_loss(pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
-    """1 - mean over batch and pixels of (cos_sim(pred, target) + 1) / 2, cosine over channels."""
+    """1 - mean over batch and pixels of (cos_sim(pred, target) + 1) / 2, cosine over channels.
+
+    pred (B, 3, H, W); target (B, 3, h, w), resized nearest to (H, W) as in the reference.
+    """
+    target = _resize_nearest(target, pred.shape[-2:])
     return 1.0 - ((F.cosine_similarity(pred, target, dim=1) + 1.0) / 2.0).mean()
 
 
@@ -115,9 +126,7 @@ def semantics_loss(logits: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
     Targets are resized to the logits' resolution with nearest interpolation (a no-op when the
     sizes agree, as in the reference).
     """
-    if tuple(target.shape[-2:]) != tuple(logits.shape[-2:]):
-        target = F.interpolate(target[:, None].float(), size=logits.shape[-2:], mode="nearest")
-        target = target[:, 0]
+    target = _resize_nearest(target[:, None], logits.shape[-2:])[:, 0]
     return F.cross_entropy(logits, target.long())
 
 

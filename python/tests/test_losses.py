@@ -90,6 +90,10 @@ def test_normals_loss_by_hand():
     cos45 = math.sqrt(0.5)
     want = 1 - ((1 + 1) / 2 + (-1 + 1) / 2 + (cos45 + 1) / 2) / 3
     assert normals_loss(pred, target).item() == pytest.approx(want, rel=1e-6)
+    # A 2x6 target is resized (nearest) to the 1x3 prediction: row 0, columns 0, 2, 4.
+    big = target.repeat_interleave(2, dim=3)
+    big = torch.cat([big, -big], dim=2)
+    assert normals_loss(pred, big).item() == pytest.approx(want, rel=1e-6)
 
 
 def test_semantics_loss_by_hand_and_nearest_resize():
