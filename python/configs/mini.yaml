@@ -32,3 +32,4 @@ train:
   val_every: 1000
   ckpt_every: 250
   decoder_loss: true
+  prefetch: true              # synthesise batch n+1 in a thread while batch n trains

@@ -12,6 +12,7 @@ import glob
 import importlib
 import os
 import sys
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -170,19 +171,45 @@ class OnlineBatches:
         self.options = sampler_options(data, query_size, pano_size, train=True)
         self.augment = QueryAugmentation(augment)
 
-    def home_seeds(self, step: int) -> list:
-        rng = np.random.default_rng([self.seed, step])
+    def home_seeds(self, step: int, attempt: int = 0) -> list:
+        rng = np.random.default_rng([self.seed, step, attempt])
         return [int(self.data.train_seed_start + s)
                 for s in rng.integers(0, self.data.train_homes, self.batch_size)]
 
     def raw(self, step: int) -> dict:
-        """The binding's numpy arrays of batch `step`."""
-        sample_seed = int(np.random.default_rng([self.seed, step, 1]).integers(0, 2**62))
-        return self.sp.make_batch(self.home_seeds(step), sample_seed, **self.options)
+        """The binding's numpy arrays of batch `step`. A home the generator or renderers reject
+        (spvloc_py.Error) is replaced by drawing the batch's homes again (attempt 1, 2, ...)."""
+        sample_seed = int(np.random.default_rng([self.seed, step, 1 << 20]).integers(0, 2**62))
+        for attempt in range(8):
+            try:
+                return self.sp.make_batch(self.home_seeds(step, attempt), sample_seed,
+                                          **self.options)
+            except self.sp.Error as e:
+                error = e
+                print(f"batch {step}: {e}; drawing other homes", file=sys.stderr)
+        raise error
 
-    def batch(self, step: int) -> dict:
+    def batch(self, step: int, raw: dict | None = None) -> dict:
+        """Training tensors of batch `step` (from `raw` when it was synthesised already)."""
         torch.manual_seed(self.seed * 1_000_003 + step)  # augmentation RNG, reproducible
-        return to_training_tensors(self.raw(step), self.augment)
+        return to_training_tensors(self.raw(step) if raw is None else raw, self.augment)
+
+    def stream(self, start: int, prefetch: bool = True):
+        """Yields (step, batch) from `start` on. With `prefetch`, batch step + 1 is synthesised
+        in a background thread (the C++ code releases the GIL) while step trains."""
+        if not prefetch:
+            step = start
+            while True:
+                yield step, self.batch(step)
+                step += 1
+        with ThreadPoolExecutor(max_workers=1) as pool:
+            pending = pool.submit(self.raw, start)
+            step = start
+            while True:
+                raw = pending.result()
+                pending = pool.submit(self.raw, step + 1)
+                yield step, self.batch(step, raw)
+                step += 1
 
 
 @dataclass

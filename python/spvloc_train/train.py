@@ -12,6 +12,7 @@ See docs/training.md.
 from __future__ import annotations
 
 import argparse
+import collections
 import copy
 import dataclasses
 import json
@@ -45,6 +46,7 @@ DEFAULTS = {
         "val_every": 1000,
         "ckpt_every": 250,
         "decoder_loss": True,
+        "prefetch": True,
     },
 }
 
@@ -275,6 +277,8 @@ def train(cfg: dict, out: str, resume: bool = False) -> dict:
         opt.load_state_dict(ck["optimizer"])
         sched.load_state_dict(ck["scheduler"])
         step, best = int(ck["step"]), ck.get("best")
+        # The schedule follows train.steps, which a resume may change (--steps).
+        sched.milestones = collections.Counter(milestones(cfg))
         log.line(f"resumed from {last} at step {step} (best {best})")
     else:
         with open(os.path.join(out, "config.yaml"), "w") as f:
@@ -297,9 +301,10 @@ def train(cfg: dict, out: str, resume: bool = False) -> dict:
     t_data = t_step = 0.0
     window = 0
     sums: dict = {}
+    stream = batches.stream(step, prefetch=bool(tc["prefetch"]))
     while step < steps:
         t0 = time.time()
-        b = batches.batch(step)
+        _, b = next(stream)
         t1 = time.time()
         out_b = forward_batch(model, b)
         terms = batch_losses(model, criterion, b, out_b, bool(tc["decoder_loss"]))
@@ -355,7 +360,8 @@ def main(argv=None):
     ap.add_argument("--config", required=True, help="training YAML (python/configs/*.yaml)")
     ap.add_argument("--out", required=True, help="run directory (checkpoints, logs, export)")
     ap.add_argument("--resume", action="store_true", help="continue from OUT/last.pt")
-    ap.add_argument("--steps", type=int, help="override train.steps")
+    ap.add_argument("--steps", type=int,
+                    help="override train.steps (on --resume the LR milestones follow it)")
     args = ap.parse_args(argv)
     if args.resume and os.path.exists(os.path.join(args.out, "config.yaml")):
         cfg = load_config(os.path.join(args.out, "config.yaml"))

@@ -1,0 +1,100 @@
+# SPDX-License-Identifier: Apache-2.0
+"""End to end on the mini model: a loss decreases when overfitting one synthesised batch, the
+trainer runs, resumes and exports, and the export reloads to identical outputs."""
+import json
+import os
+
+import numpy as np
+import pytest
+import torch
+
+from spvloc_train import data as data_mod
+from spvloc_train import export as export_mod
+from spvloc_train import safetensors_io
+from spvloc_train import train as train_mod
+from spvloc_train.model import build_model
+
+try:
+    data_mod.import_binding()
+except ImportError as e:  # pragma: no cover - CI builds the module
+    pytest.skip(f"spvloc_py not built: {e}", allow_module_level=True)
+
+
+def tiny_config(tmp_path, steps=4, **train):
+    cfg = train_mod.load_config(os.path.join(os.path.dirname(__file__), "..", "configs",
+                                             "mini.yaml"))
+    cfg["data"].update(val_homes=1, val_queries_per_home=2, val_grid_step_m=2.0)
+    cfg["train"].update(batch_size=2, steps=steps, log_every=1, val_every=steps, ckpt_every=2,
+                        threads=1, **train)
+    return cfg
+
+
+def test_loss_decreases_overfitting_one_batch():
+    torch.manual_seed(0)
+    model = build_model("mini")
+    model.train()
+    batches = data_mod.OnlineBatches(data_mod.DataConfig(), 128, 2, seed=5, augment=False)
+    b = batches.batch(0)
+    opt = torch.optim.Adam(model.parameters(), lr=1e-3)
+    history = []
+    for _ in range(30):
+        out = train_mod.forward_batch(model, b)
+        terms = train_mod.batch_losses(model, model.gnn_loss, b, out, True)
+        total = model.gnn_loss(terms)
+        opt.zero_grad()
+        total.backward()
+        opt.step()
+        history.append({k: float(v) for k, v in terms.items()})
+    first, last = history[0], history[-1]
+    # Every supervised term that is non-zero at the start goes down on the memorised batch.
+    for name in ("classification", "mask", "translation", "rotation"):
+        match = [k for k in first if name in k]
+        assert match, f"no loss term named like {name}: {sorted(first)}"
+        for k in match:
+            assert last[k] < first[k], (k, first[k], last[k])
+
+
+def test_train_resume_export(tmp_path):
+    out = str(tmp_path / "run")
+    cfg = tiny_config(tmp_path, steps=2)
+    best = train_mod.train(cfg, out)
+    assert os.path.exists(os.path.join(out, "last.pt"))
+    assert set(best) >= {"recall_1m", "median_t_all_m", "step"}
+    # Resume to a longer run: continues at step 2, the schedule and optimiser state restored.
+    cfg["train"]["steps"] = 3
+    train_mod.train(cfg, out, resume=True)
+    ck = torch.load(os.path.join(out, "last.pt"), map_location="cpu")
+    assert ck["step"] == 3
+    lines = [json.loads(l) for l in open(os.path.join(out, "metrics.jsonl"))]
+    assert [l["step"] for l in lines if "total" in l] == [1, 2, 3]
+    assert "resumed from" in open(os.path.join(out, "train.log")).read()
+
+    # The best export reloads into a model with identical outputs.
+    path = os.path.join(out, "best.safetensors")
+    _, meta = safetensors_io.load(path)
+    assert meta["architecture"] == "mini"
+    assert json.loads(meta["training_config"])["model"] == "mini"
+    assert int(meta["steps"]) >= 1 and "recall_1m" in json.loads(meta["validation"])
+    assert meta["train_home_seeds"].startswith("[0, ") and meta["val_home_seeds"]
+    reference = build_model("mini")
+    reference.load_state_dict(torch.load(os.path.join(out, "best.pt"))["model"])
+    loaded = export_mod.load_weights(path)
+    reference.eval()
+    loaded.eval()
+    b = data_mod.OnlineBatches(data_mod.DataConfig(), 128, 1, seed=9, augment=False).batch(0)
+    with torch.no_grad():
+        x = train_mod.forward_batch(reference, b)
+        y = train_mod.forward_batch(loaded, b)
+    for k in x:
+        assert torch.equal(x[k], y[k]), k
+
+
+def test_validation_localizes_against_a_grid():
+    torch.manual_seed(0)
+    d = data_mod.DataConfig(val_homes=1, val_queries_per_home=2, val_grid_step_m=1.5)
+    homes = data_mod.validation_set(d, 128, seed=1)
+    assert len(homes) == 1 and homes[0].grid_pano.shape[1:] == (1, 128, 256)
+    model = build_model("mini").eval()
+    m = train_mod.validate(model, homes)
+    assert m["val_queries"] == 2
+    assert 0.0 <= m["recall_1m"] <= 1.0 and np.isfinite(m["median_t_all_m"])
