@@ -1,6 +1,7 @@
 """Conversion of a Lightning checkpoint with a pickled yacs CfgNode, without yacs installed."""
 
 import importlib.util
+import os
 import subprocess
 import sys
 import types
@@ -12,6 +13,9 @@ from spvloc_train import safetensors_io
 from spvloc_train.convert_checkpoint import convert
 from spvloc_train.export import load_weights
 from spvloc_train.model import build_model
+
+PACKAGE_ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
+ENV = {"PYTHONPATH": PACKAGE_ROOT, "OMP_NUM_THREADS": "1"}
 
 
 def _make_yacs_stub():
@@ -123,7 +127,7 @@ def test_cli_in_a_fresh_interpreter(tmp_path):
     out = str(tmp_path / "mini.safetensors")
     proc = subprocess.run(
         [sys.executable, "-m", "spvloc_train.convert_checkpoint", ckpt, out, "--dtype", "f16"],
-        capture_output=True, text=True, env={"PYTHONPATH": sys.path[0], "OMP_NUM_THREADS": "1"},
+        capture_output=True, text=True, env=ENV,
     )  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     assert "architecture mini" in proc.stdout
@@ -131,7 +135,7 @@ def test_cli_in_a_fresh_interpreter(tmp_path):
     assert tensors["panorama_embedder.c1.weight"].dtype == torch.float16
     proc = subprocess.run(
         [sys.executable, "-m", "spvloc_train.convert_checkpoint", out + ".missing", out],
-        capture_output=True, text=True, env={"PYTHONPATH": sys.path[0], "OMP_NUM_THREADS": "1"},
+        capture_output=True, text=True, env=ENV,
     )  # fmt: skip
     assert proc.returncode == 1 and "error:" in proc.stderr and ".missing" in proc.stderr
 
