@@ -279,6 +279,8 @@ def train(cfg: dict, out: str, resume: bool = False) -> dict:
         step, best = int(ck["step"]), ck.get("best")
         # The schedule follows train.steps, which a resume may change (--steps).
         sched.milestones = collections.Counter(milestones(cfg))
+        for group, lr in zip(opt.param_groups, sched._get_closed_form_lr()):
+            group["lr"] = lr
         log.line(f"resumed from {last} at step {step} (best {best})")
     else:
         with open(os.path.join(out, "config.yaml"), "w") as f:
