@@ -22,7 +22,7 @@ data:
   filter_samples: true
 train:
   batch_size: 8               # queries per step (x5 reference panoramas)
-  steps: 40000
+  steps: 20000
   lr: 2.5e-4
   milestones: [0.48, 0.72]    # reference MultiStepLR: epochs 12 and 18 of 25
   gamma: 0.5
