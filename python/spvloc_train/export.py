@@ -12,6 +12,7 @@ CLI: /usr/bin/python3 -m spvloc_train.export --config mini STATE.pt OUT.safetens
 from __future__ import annotations
 
 import argparse
+import sys
 from typing import Dict, Mapping, Optional
 
 import torch
@@ -111,13 +112,17 @@ def _main(argv=None) -> None:
     parser.add_argument("--config", required=True, choices=["paper", "resnet18", "mini"])
     parser.add_argument("--dtype", default="f32", choices=sorted(WEIGHT_DTYPES))
     args = parser.parse_args(argv)
-    blob = torch.load(args.state, map_location="cpu")
-    for key in ("state_dict", "model"):
-        if isinstance(blob, dict) and isinstance(blob.get(key), dict):
-            blob = blob[key]
-    model = build_model(args.config)
-    load_state_into(model, blob, args.state)
-    export_model(model, args.out, WEIGHT_DTYPES[args.dtype], {"source": args.state})
+    try:
+        blob = torch.load(args.state, map_location="cpu")
+        for key in ("state_dict", "model"):
+            if isinstance(blob, dict) and isinstance(blob.get(key), dict):
+                blob = blob[key]
+        model = build_model(args.config)
+        load_state_into(model, blob, args.state)
+        export_model(model, args.out, WEIGHT_DTYPES[args.dtype], {"source": args.state})
+    except (ValueError, OSError, RuntimeError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        sys.exit(1)
     print(f"wrote {args.out} ({args.config}, {args.dtype})")
 
 

@@ -57,3 +57,28 @@ def test_wrong_configuration_raises(tmp_path):
     safetensors_io.save_file(tensors, path, meta)
     with pytest.raises(ValueError, match="missing.*conv1.bias.*unexpected.*extra.*fc1.weight"):
         load_weights(path)
+
+
+def test_cli_exports_a_training_checkpoint(tmp_path):
+    import os
+    import subprocess
+    import sys
+
+    model = build_model("mini")
+    ckpt = str(tmp_path / "last.pt")
+    torch.save({"model": model.state_dict(), "optimizer": {"state": {}}, "step": 3}, ckpt)
+    out = str(tmp_path / "mini.safetensors")
+    root = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
+    proc = subprocess.run(
+        [sys.executable, "-m", "spvloc_train.export", "--config", "mini", ckpt, out],
+        capture_output=True, text=True, env={"PYTHONPATH": root, "OMP_NUM_THREADS": "1"},
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    tensors, meta = safetensors_io.load(out)
+    assert meta["architecture"] == "mini" and meta["source"] == ckpt
+    assert torch.equal(tensors["panorama_embedder.c1.weight"], model.panorama_embedder.c1.weight)
+    proc = subprocess.run(
+        [sys.executable, "-m", "spvloc_train.export", "--config", "paper", ckpt, out],
+        capture_output=True, text=True, env={"PYTHONPATH": root, "OMP_NUM_THREADS": "1"},
+    )  # fmt: skip
+    assert proc.returncode == 1 and "does not match the model" in proc.stderr
