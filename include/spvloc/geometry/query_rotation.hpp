@@ -43,6 +43,7 @@ struct YawPitchRoll {
     using Eigen::AngleAxisd;
     using Eigen::Matrix3d;
     using Eigen::Vector3d;
+    // Unit vectors here are the P-frame axes x_P, y_P, z_P.
     const Matrix3d r1 = AngleAxisd(ypr.yaw_rad, Vector3d::UnitY()).toRotationMatrix();
     const Matrix3d r2 = AngleAxisd(ypr.pitch_rad, r1 * Vector3d::UnitX()).toRotationMatrix();
     const Vector3d axis = roll_axis == RollAxis::corrected ? Vector3d(r2 * r1 * Vector3d::UnitZ())
