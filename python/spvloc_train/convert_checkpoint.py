@@ -169,7 +169,7 @@ def convert(path: str, out: str, dtype: torch.dtype = torch.float32) -> Dict[str
 
 
 def main(argv=None) -> None:
-    parser = argparse.ArgumentParser(description="Convert an SPVLoc Lightning .ckpt to safetensors.")
+    parser = argparse.ArgumentParser(description="Convert an SPVLoc .ckpt to safetensors.")
     parser.add_argument("ckpt")
     parser.add_argument("out")
     parser.add_argument("--dtype", default="f32", choices=sorted(WEIGHT_DTYPES))

@@ -89,7 +89,9 @@ def focal_loss(
             t = encode_boxes(anchors[positive], assigned[positive, :4])
             diff = torch.abs(t - reg[j][positive])
             smooth = torch.where(
-                diff <= SMOOTH_L1_BETA, 0.5 * diff * diff / SMOOTH_L1_BETA, diff - 0.5 * SMOOTH_L1_BETA
+                diff <= SMOOTH_L1_BETA,
+                0.5 * diff * diff / SMOOTH_L1_BETA,
+                diff - 0.5 * SMOOTH_L1_BETA,
             )
             reg_losses.append(smooth.mean())
         else:
@@ -177,7 +179,8 @@ def spvloc_losses(
         anchors = generate_anchors().to(cls.device)
     annotations = torch.cat([gt_box.to(cls.dtype), gt_label.to(cls.dtype)[:, None]], dim=1)
     terms: Dict[str, torch.Tensor] = {}
-    terms["classification"], terms["regression"] = focal_loss(cls, reg, anchors, annotations[:, None])
+    cls_loss, reg_loss = focal_loss(cls, reg, anchors, annotations[:, None])
+    terms["classification"], terms["regression"] = cls_loss, reg_loss
     terms["mask"] = mask_loss(mask_logits, gt_mask)
     terms["translation"], terms["rotation"] = pose_losses(
         delta_t, log_q, gt_delta_t, gt_log_q, near.bool()

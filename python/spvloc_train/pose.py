@@ -45,31 +45,28 @@ def quaternion_to_matrix(q_wxyz: torch.Tensor) -> torch.Tensor:
 def matrix_to_quaternion(r: torch.Tensor) -> torch.Tensor:
     """Rotation matrix (..., 3, 3) to a unit quaternion (..., 4), w first, w >= 0.
 
-    Shepperd's method: the largest of the four diagonal combinations picks the stable branch.
+    Shepperd's method: of the four algebraically equal forms, the one with the largest
+    denominator (1 + tr, or 1 + 2 r_ii - tr) is numerically stable and is taken.
     """
     m = r.reshape(-1, 3, 3)
-    tr = m[:, 0, 0] + m[:, 1, 1] + m[:, 2, 2]
-    cand = torch.stack([tr, m[:, 0, 0], m[:, 1, 1], m[:, 2, 2]], dim=1)
-    pick = cand.argmax(dim=1)
-    out = torch.empty(m.shape[0], 4, dtype=m.dtype, device=m.device)
-    for i in range(m.shape[0]):
-        a = m[i]
-        k = int(pick[i])
-        if k == 0:
-            s = torch.sqrt(1 + tr[i]) * 2
-            q = [0.25 * s, (a[2, 1] - a[1, 2]) / s, (a[0, 2] - a[2, 0]) / s, (a[1, 0] - a[0, 1]) / s]
-        elif k == 1:
-            s = torch.sqrt(1 + a[0, 0] - a[1, 1] - a[2, 2]) * 2
-            q = [(a[2, 1] - a[1, 2]) / s, 0.25 * s, (a[0, 1] + a[1, 0]) / s, (a[0, 2] + a[2, 0]) / s]
-        elif k == 2:
-            s = torch.sqrt(1 + a[1, 1] - a[0, 0] - a[2, 2]) * 2
-            q = [(a[0, 2] - a[2, 0]) / s, (a[0, 1] + a[1, 0]) / s, 0.25 * s, (a[1, 2] + a[2, 1]) / s]
-        else:
-            s = torch.sqrt(1 + a[2, 2] - a[0, 0] - a[1, 1]) * 2
-            q = [(a[1, 0] - a[0, 1]) / s, (a[0, 2] + a[2, 0]) / s, (a[1, 2] + a[2, 1]) / s, 0.25 * s]
-        out[i] = torch.stack(q)
-    out = torch.where(out[:, :1] < 0, -out, out)
-    return out.reshape(r.shape[:-2] + (4,))
+    m00, m11, m22 = m[:, 0, 0], m[:, 1, 1], m[:, 2, 2]
+    t = torch.stack([1 + m00 + m11 + m22, 1 + m00 - m11 - m22,
+                     1 - m00 + m11 - m22, 1 - m00 - m11 + m22], dim=1)  # fmt: skip
+    a = m[:, 2, 1] - m[:, 1, 2]
+    b = m[:, 0, 2] - m[:, 2, 0]
+    c = m[:, 1, 0] - m[:, 0, 1]
+    xy = m[:, 0, 1] + m[:, 1, 0]
+    xz = m[:, 0, 2] + m[:, 2, 0]
+    yz = m[:, 1, 2] + m[:, 2, 1]
+    cand = torch.stack([
+        torch.stack([t[:, 0], a, b, c], dim=1),
+        torch.stack([a, t[:, 1], xy, xz], dim=1),
+        torch.stack([b, xy, t[:, 2], yz], dim=1),
+        torch.stack([c, xz, yz, t[:, 3]], dim=1),
+    ], dim=1) / (2 * torch.sqrt(torch.clamp(t, min=1e-12)))[:, :, None]  # fmt: skip
+    q = cand[torch.arange(m.shape[0]), t.argmax(dim=1)]
+    q = torch.where(q[:, :1] < 0, -q, q)
+    return q.reshape(r.shape[:-2] + (4,))
 
 
 def decode_pose(pano_position_m: torch.Tensor, delta_t_m: torch.Tensor, log_q: torch.Tensor):

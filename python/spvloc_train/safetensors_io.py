@@ -120,7 +120,7 @@ def load_metadata(path: str) -> Dict[str, str]:
 
 
 def load(path: str) -> Tuple[Dict[str, torch.Tensor], Dict[str, str]]:
-    """(tensors in file order, metadata). Validates dtypes, shapes and offsets, naming the tensor."""
+    """(tensors in file order, metadata); validates dtypes, shapes and offsets, naming tensors."""
     with open(path, "rb") as f:
         buf = f.read()
     header, start = _read_header(io.BytesIO(buf), path, len(buf))
@@ -149,10 +149,10 @@ def load(path: str) -> Tuple[Dict[str, torch.Tensor], Dict[str, str]]:
     cursor = 0
     for begin, end, name, *_ in sorted(entries, key=lambda e: e[:2]):
         if begin != cursor:
-            raise ValueError(f"safetensors: {path}: tensor {name!r} does not follow its predecessor")
+            raise ValueError(f"safetensors: {path}: tensor {name!r} leaves a gap or overlaps")
         cursor = end
     if cursor != data_len:
-        raise ValueError(f"safetensors: {path}: {data_len - cursor} trailing bytes after the tensors")
+        raise ValueError(f"safetensors: {path}: {data_len - cursor} trailing bytes after tensors")
     tensors: Dict[str, torch.Tensor] = {}
     for begin, _, name, dtype, shape, numel in entries:
         stored = _STORAGE[dtype]  # little-endian numpy type of the stored bits

@@ -311,5 +311,8 @@ def test_quaternion_maps_roundtrip():
     torch.testing.assert_close(quaternion_to_matrix(qz) @ torch.tensor([1.0, 0, 0]),
                                torch.tensor([0.0, 1, 0]), atol=1e-6, rtol=0)  # fmt: skip
     assert torch.equal(quaternion_log(torch.tensor([1.0, 0, 0, 0])), torch.zeros(3))
+    half_turns = torch.tensor([[0.0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1], [0, 0.6, 0.8, 0]])
+    q_back = matrix_to_quaternion(quaternion_to_matrix(half_turns))
+    torch.testing.assert_close(q_back, half_turns, atol=1e-6, rtol=0)
     pos, qq = decode_pose(torch.tensor([1.0, 2, 3]), torch.tensor([0.5, 0, -1]), torch.zeros(3))
     assert pos.tolist() == [1.5, 2, 2] and qq.tolist() == [1, 0, 0, 0]
