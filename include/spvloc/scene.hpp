@@ -7,3 +7,4 @@
 #include <spvloc/scene/scene.hpp>
 #include <spvloc/scene/synth.hpp>
 #include <spvloc/scene/triangulate.hpp>
+#include <spvloc/scene/zind.hpp>
