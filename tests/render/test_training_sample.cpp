@@ -1,0 +1,97 @@
+// SPDX-License-Identifier: Apache-2.0
+/// @file Tests of the training-sample synthesis (filter, valid yaw, sample invariants, batches).
+#include <cmath>
+#include <vector>
+
+#include <doctest/doctest.h>
+
+#include <spvloc/render/training_sample.hpp>
+
+using namespace spvloc;
+
+TEST_CASE("class fractions and the reference batch filter") {
+    std::vector<std::uint8_t> sem(1000, 3); // all wall
+    CHECK(render::class_fractions(sem)[3] == doctest::Approx(1.0));
+    CHECK_FALSE(render::passes_sample_filter(sem)); // one class only
+    for (int i = 0; i < 300; ++i)
+        sem[std::size_t(i)] = 1;
+    for (int i = 300; i < 400; ++i)
+        sem[std::size_t(i)] = 2;
+    CHECK(render::passes_sample_filter(sem)); // floor, ceiling, wall
+    for (int i = 0; i < 50; ++i)
+        sem[std::size_t(i)] = 0;
+    CHECK_FALSE(render::passes_sample_filter(sem)); // void = 5 % is not < 5 %
+    sem.assign(1000, 4);
+    for (int i = 0; i < 150; ++i)
+        sem[std::size_t(i)] = std::uint8_t(1 + i % 3);
+    CHECK_FALSE(render::passes_sample_filter(sem)); // door 85 %
+}
+
+TEST_CASE("training samples: ranges, references, viewport invariants, determinism") {
+    const render::TrainingHome home(5);
+    render::TrainingSampleOptions o;
+    o.query_size = 48;
+    o.pano_height = 32;
+    o.pano_width = 64;
+    scene::SynthRng rng_a(17), rng_b(17);
+    const render::TrainingSample a = render::make_training_sample(home, rng_a, o);
+    const render::TrainingSample b = render::make_training_sample(home, rng_b, o);
+    CHECK(a.rgb.pixels == b.rgb.pixels);
+    CHECK(a.semantic == b.semantic);
+
+    CHECK(a.fov_rad >= deg_to_rad(45.0) - 1e-12);
+    CHECK(a.fov_rad <= deg_to_rad(135.0) + 1e-12);
+    const double pitch_deg = rad_to_deg(a.ypr.pitch_rad);
+    CHECK(std::abs(pitch_deg - std::round(pitch_deg)) < 1e-9);
+    CHECK(std::abs(pitch_deg) <= 10.0);
+    CHECK(a.rgb.width == 48);
+    CHECK(a.semantic.size() == 48u * 48u);
+    REQUIRE(a.references.size() == 5);
+    const Eigen::Vector3d q = a.pose.position_m();
+    CHECK(scene::room_at(home.scene(), q.x(), q.y()) == a.room);
+    for (std::size_t k = 0; k < a.references.size(); ++k) {
+        const auto& r = a.references[k];
+        CHECK(r.near == (k < 4));
+        CHECK((r.delta_t_m - (q - r.position_m)).norm() < 1e-12);
+        CHECK(r.semantic.size() == 32u * 64u);
+        if (r.near) {
+            CHECK(r.room == a.room);
+            CHECK(std::abs(r.delta_t_m.x()) <= 1.4);
+            CHECK(std::abs(r.delta_t_m.z()) <= 0.3);
+        }
+        if (r.room != a.room)
+            CHECK(r.viewport.empty());
+        // Every mask pixel lies inside the (possibly seam-wrapped) box.
+        for (int row = 0; row < 32; ++row)
+            for (int col = 0; col < 64; ++col) {
+                if (!r.viewport.mask[std::size_t(row * 64 + col)])
+                    continue;
+                const int c = col < r.viewport.box.x1 ? col + 64 : col;
+                CHECK((row >= r.viewport.box.y1 && row <= r.viewport.box.y2));
+                CHECK((c >= r.viewport.box.x1 && c <= r.viewport.box.x2));
+            }
+    }
+    // The rotation target is the network's (geometry module).
+    CHECK((a.log_q - geometry::network_rotation_target(a.pose)).norm() < 1e-12);
+}
+
+TEST_CASE("training batches do not depend on the thread count") {
+    const std::vector<std::uint64_t> seeds{3, 4, 3};
+    render::TrainingSampleOptions o;
+    o.query_size = 32;
+    o.pano_height = 16;
+    o.pano_width = 32;
+    const int threads = thread_count();
+    set_thread_count(1);
+    const render::TrainingBatch one = render::make_training_batch(seeds, 9, o);
+    set_thread_count(2);
+    const render::TrainingBatch two = render::make_training_batch(seeds, 9, o);
+    set_thread_count(threads);
+    CHECK(one.query_rgb == two.query_rgb);
+    CHECK(one.viewport_mask == two.viewport_mask);
+    CHECK(one.delta_t == two.delta_t);
+    CHECK(one.batch == 3);
+    CHECK(one.pano_semantic.size() == 3u * 5u * 16u * 32u);
+    // Samples 0 and 2 share a home but not their random draws.
+    CHECK(one.query_position_m[0] != one.query_position_m[6]);
+}
