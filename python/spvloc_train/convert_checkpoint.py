@@ -6,7 +6,8 @@ The checkpoint is a torch zip holding "state_dict" (reference key names, no pref
 "hyper_parameters" -> "config", a pickled yacs CfgNode. yacs is not needed: while unpickling,
 a stand-in `yacs.config.CfgNode` (a dict subclass) is placed in sys.modules when the real module
 is missing (official header, correction 4), and the file is loaded with map_location="cpu".
-Training-only entries (gnn_loss.*, num_batches_tracked) are dropped. The architecture is
+Should other pickled classes be unimportable, the zip's records are read directly and those
+classes replaced by dict stand-ins. Training-only entries (gnn_loss.*, num_batches_tracked) are dropped. The architecture is
 recognised from the tensor names and shapes, cross-checked against the pickled config, and
 written to the metadata together with provenance (source file, epoch, step, config JSON).
 """
@@ -16,11 +17,14 @@ from __future__ import annotations
 import argparse
 import contextlib
 import importlib
+import io
 import json
 import os
+import pickle
 import sys
 import types
-from typing import Dict, Mapping, Optional
+import zipfile
+from typing import Dict, Mapping, Optional, Tuple
 
 import torch
 
@@ -66,12 +70,68 @@ def yacs_available():
                 sys.modules[k] = v
 
 
-def load_checkpoint(path: str) -> dict:
-    """torch.load of a Lightning checkpoint on the CPU, with yacs available or stubbed."""
-    with yacs_available():
+class _StubUnpickler(pickle.Unpickler):
+    """Unpickles a torch zip's data.pkl: storages from the zip records, unknown classes stubbed."""
+
+    def __init__(self, data, archive: zipfile.ZipFile, prefix: str, stubbed: list):
+        super().__init__(data)
+        self.archive, self.prefix, self.stubbed = archive, prefix, stubbed
+        self.storages: Dict[str, torch.Tensor] = {}
+
+    def find_class(self, module, name):
+        if (module, name) == ("torch._utils", "_rebuild_tensor_v2"):
+            return _rebuild_tensor
         try:
+            return super().find_class(module, name)
+        except (ImportError, AttributeError):
+            self.stubbed.append(f"{module}.{name}")
+            return type(name, (CfgNode,), {"__module__": module})
+
+    def persistent_load(self, saved_id):
+        kind, storage_type, key, _location, numel = saved_id
+        if kind != "storage":
+            raise pickle.UnpicklingError(f"unsupported persistent id {kind!r}")
+        if key not in self.storages:
+            dtype = storage_type.dtype
+            raw = bytearray(self.archive.read(f"{self.prefix}/data/{key}"))
+            flat = torch.frombuffer(raw, dtype=dtype) if raw else torch.empty(0, dtype=dtype)
+            self.storages[key] = flat[:numel]
+        return self.storages[key]
+
+
+def _rebuild_tensor(storage, offset, size, stride, requires_grad=False, *_):
+    """torch._utils._rebuild_tensor_v2 on a flat tensor standing for the storage."""
+    t = storage.as_strided(tuple(size), tuple(stride), offset)
+    t.requires_grad_(requires_grad)
+    return t
+
+
+def read_torch_zip(path: str) -> Tuple[object, list]:
+    """Loads a torch.save zip without importing the pickled classes' modules.
+
+    Returns (object, names of the classes replaced by dict stand-ins). Storages are read from
+    the zip records (little-endian, CPU).
+    """
+    with zipfile.ZipFile(path) as archive:
+        pkl = [n for n in archive.namelist() if n.endswith("/data.pkl")]
+        if len(pkl) != 1:
+            raise ValueError(f"{path}: not a torch zip checkpoint (no single data.pkl)")
+        prefix = pkl[0][: -len("/data.pkl")]
+        stubbed: list = []
+        obj = _StubUnpickler(io.BytesIO(archive.read(pkl[0])), archive, prefix, stubbed).load()
+    return obj, sorted(set(stubbed))
+
+
+def load_checkpoint(path: str) -> dict:
+    """A Lightning checkpoint on the CPU: torch.load with yacs available or stubbed, and, when
+    other pickled classes cannot be imported, the zip records read directly with stand-ins."""
+    try:
+        with yacs_available():
             ckpt = torch.load(path, map_location="cpu")
-        except (AttributeError, ModuleNotFoundError) as e:
+    except (AttributeError, ModuleNotFoundError):
+        try:
+            ckpt, _ = read_torch_zip(path)
+        except (zipfile.BadZipFile, pickle.UnpicklingError, KeyError) as e:
             raise ValueError(f"{path}: cannot unpickle the checkpoint ({e})") from None
     if not isinstance(ckpt, dict) or not isinstance(ckpt.get("state_dict"), dict):
         raise ValueError(f"{path}: not a Lightning checkpoint (no 'state_dict' dictionary)")

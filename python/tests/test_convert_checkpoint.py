@@ -10,7 +10,7 @@ import pytest
 import torch
 
 from spvloc_train import safetensors_io
-from spvloc_train.convert_checkpoint import convert
+from spvloc_train.convert_checkpoint import convert, read_torch_zip
 from spvloc_train.export import load_weights
 from spvloc_train.model import build_model
 
@@ -45,7 +45,8 @@ def _make_yacs_stub():
     return yacs, config
 
 
-def _write_fake_checkpoint(path, state_dict, backbone="efficient_s", pano_size=(128, 256)):
+def _write_fake_checkpoint(path, state_dict, backbone="efficient_s", pano_size=(128, 256),
+                           extra=None):  # fmt: skip
     yacs, config = _make_yacs_stub()
     model_cfg = {} if backbone is None else {"IMAGE_BACKBONE": backbone}
     cfg = config.CfgNode({
@@ -63,6 +64,7 @@ def _write_fake_checkpoint(path, state_dict, backbone="efficient_s", pano_size=(
         "hyper_parameters": {"config": cfg},
         "optimizer_states": [{"state": {}, "param_groups": [{"lr": 2.5e-4, "params": [0]}]}],
         "lr_schedulers": [{"milestones": {12: 1, 18: 1}, "gamma": 0.5}],
+        **(extra or {}),
     }
     saved = {k: sys.modules.get(k) for k in ("yacs", "yacs.config")}
     sys.modules["yacs"], sys.modules["yacs.config"] = yacs, config
@@ -159,3 +161,46 @@ def test_convert_rejects_other_pano_size(tmp_path):
     _write_fake_checkpoint(ckpt, _randomised("mini").state_dict(), backbone=None, pano_size=(64, 128))
     with pytest.raises(ValueError, match=r"PANO_SIZE=\[64, 128\] is not \[128, 256\]"):
         convert(ckpt, str(tmp_path / "x.safetensors"))
+
+
+def test_unimportable_classes_fall_back_to_the_zip_records(tmp_path):
+    """A pickled object of a module this interpreter lacks (say, an old Lightning AttributeDict)."""
+    mod = types.ModuleType("lightning_stand_in")
+
+    class AttributeDict(dict):
+        pass
+
+    AttributeDict.__module__ = "lightning_stand_in"
+    AttributeDict.__qualname__ = "AttributeDict"
+    mod.AttributeDict = AttributeDict
+    sys.modules["lightning_stand_in"] = mod
+    try:
+        blob = AttributeDict(lr=1e-3)
+        ckpt = str(tmp_path / "odd.ckpt")
+        state = _randomised("mini").state_dict()
+        _write_fake_checkpoint(ckpt, state, backbone=None, extra={"callbacks": blob})
+    finally:
+        del sys.modules["lightning_stand_in"]
+    obj, stubbed = read_torch_zip(ckpt)
+    assert stubbed == ["lightning_stand_in.AttributeDict", "yacs.config.CfgNode"]
+    assert obj["callbacks"] == {"lr": 1e-3}
+    for k, v in state.items():
+        assert torch.equal(obj["state_dict"][k], v) and obj["state_dict"][k].dtype == v.dtype, k
+    out = str(tmp_path / "odd.safetensors")
+    assert convert(ckpt, out)["architecture"] == "mini"
+    load_weights(out, build_model("mini"))
+
+
+def test_zip_reader_matches_torch_load(tmp_path):
+    base = torch.arange(24.0).reshape(4, 6)
+    obj = {"view": base[1:, 2:5], "same": base, "t": base.t(), "i": torch.tensor([1, -2]),
+           "p": torch.nn.Parameter(torch.ones(3)), "h": torch.ones(2, dtype=torch.float16),
+           "e": torch.zeros(0), "s": torch.tensor(5.0)}  # fmt: skip
+    path = str(tmp_path / "z.pt")
+    torch.save(obj, path)
+    ours, stubbed = read_torch_zip(path)
+    ref = torch.load(path)
+    assert stubbed == [] and set(ours) == set(ref)
+    for k in ref:
+        assert ours[k].dtype == ref[k].dtype and torch.equal(ours[k], ref[k]), k
+    assert isinstance(ours["p"], torch.nn.Parameter)
