@@ -108,6 +108,18 @@ TEST_SUITE("geometry") {
                                 .recall_1m_30deg = 4 / n,
                                 .median_terr_cm = 18.75,   // {5, 10, 12.5, 25, 50, 75}
                                 .median_rerr_deg = 13.5}); // {1, 3, 7, 20, 40, 50}
+
+        // Top-3 in 2-D picks the least (x, y) error and keeps its yaw error:
+        // q0 0.05/3, q1 0.1/1, q2 0/0, q3 0.75/40, q4 0/7, q5 0/7, q6 none.
+        check_table(m.top3_2d, {.recall_10cm = 4 / n,
+                                .recall_25cm = 5 / n,
+                                .recall_50cm = 5 / n,
+                                .recall_1m = 6 / n,
+                                .recall_1m_5deg = 3 / n,
+                                .recall_1m_10deg = 5 / n,
+                                .recall_1m_30deg = 5 / n,
+                                .median_terr_cm = 2.5,    // {0, 0, 0, 5, 10, 75}
+                                .median_rerr_deg = 5.0}); // {0, 1, 3, 7, 7, 40}
     }
 
     TEST_CASE("geometry/metrics: empty input, no query within 1 m, mismatched counts") {

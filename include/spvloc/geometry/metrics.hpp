@@ -119,6 +119,7 @@ struct MetricsTable {
     RecallTable pose_6d; ///< top-1: 3-D translation error with rotation error
     RecallTable pose_2d; ///< top-1: (x, y) translation error with yaw error
     RecallTable top3_6d; ///< per query the first-3 estimate of least 3-D translation error
+    RecallTable top3_2d; ///< per query the first-3 estimate of least (x, y) error, with its yaw
 
     /// Fraction of queries with one of the first 3 estimates within 1 m.
     [[nodiscard]] double top3_recall_1m() const noexcept { return top3_6d.recall_1m; }
@@ -133,16 +134,20 @@ struct MetricsTable {
                            " estimate lists but " + std::to_string(ground_truth.size()) +
                            " ground-truth poses");
     const std::size_t n = ground_truth.size();
-    std::vector<double> t3(n), r3(n), t2(n), yaw(n), t3_top3(n), r3_top3(n);
+    std::vector<double> t3(n), r3(n), t2(n), yaw(n), t3_top3(n), r3_top3(n), t2_top3(n),
+        yaw_top3(n);
     for (std::size_t i = 0; i < n; ++i) {
         const std::vector<Pose>& list = estimates[i];
         const PoseError top1 =
             list.empty() ? missing_pose_error : pose_error(list[0], ground_truth[i]);
         PoseError best = top1;
+        PoseError best_2d = top1;
         for (std::size_t k = 1; k < std::min<std::size_t>(3, list.size()); ++k) {
             const PoseError e = pose_error(list[k], ground_truth[i]);
             if (e.translation_m < best.translation_m)
                 best = e;
+            if (e.translation_2d_m < best_2d.translation_2d_m)
+                best_2d = e;
         }
         t3[i] = top1.translation_m;
         r3[i] = top1.rotation_deg;
@@ -150,12 +155,15 @@ struct MetricsTable {
         yaw[i] = top1.yaw_deg;
         t3_top3[i] = best.translation_m;
         r3_top3[i] = best.rotation_deg;
+        t2_top3[i] = best_2d.translation_2d_m;
+        yaw_top3[i] = best_2d.yaw_deg;
     }
     MetricsTable m;
     m.query_count = n;
     m.pose_6d = recall_table(t3, r3);
     m.pose_2d = recall_table(t2, yaw);
     m.top3_6d = recall_table(t3_top3, r3_top3);
+    m.top3_2d = recall_table(t2_top3, yaw_top3);
     return m;
 }
 
