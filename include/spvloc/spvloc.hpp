@@ -4,5 +4,8 @@
 
 #include <spvloc/core.hpp>
 #include <spvloc/geometry.hpp>
-#include <spvloc/scene.hpp>
+#include <spvloc/io.hpp>
+#include <spvloc/nn.hpp>
 #include <spvloc/render.hpp>
+#include <spvloc/scene.hpp>
+#include <spvloc/tensor.hpp>

@@ -1,0 +1,121 @@
+// SPDX-License-Identifier: Apache-2.0
+/// @file Compile-time network configurations (docs/networks.md): query-backbone policies, head
+/// widths, and the three shipped presets paper, resnet18 and mini.
+#pragma once
+
+#include <array>
+#include <concepts>
+#include <string_view>
+
+#include <spvloc/nn/backbones/densenet.hpp>
+#include <spvloc/nn/backbones/efficientnet_v2_s.hpp>
+#include <spvloc/nn/backbones/resnet.hpp>
+
+namespace spvloc::nn {
+
+/// Query-backbone policy: the EfficientNetV2-S cut of the paper.
+struct EfficientNetV2S {
+    static constexpr std::string_view name = "efficientnet_v2_s";
+    static constexpr int x1_channels = EfficientNetV2SBackbone::x1_channels;
+    static constexpr int x2_channels = EfficientNetV2SBackbone::x2_channels;
+    using network = EfficientNetV2SBackbone;
+    [[nodiscard]] static network make() { return {}; }
+};
+
+/// Query-backbone policy: a torchvision-layout BasicBlock ResNet of the given widths/depths.
+template <ResNetSpec Spec> struct ResNetQuery {
+    static constexpr std::string_view name = "resnet";
+    static constexpr int x1_channels = Spec.widths[1];
+    static constexpr int x2_channels = Spec.widths[3];
+    using network = ResNetBackbone;
+    [[nodiscard]] static network make() { return network(Spec); }
+};
+
+/// What the network needs from a query backbone: x1 at stride 8, x2 at stride 32.
+template <class B>
+concept QueryBackbone = requires(const typename B::network& net, tensor::Shape4 s) {
+    { B::name } -> std::convertible_to<std::string_view>;
+    { B::x1_channels } -> std::convertible_to<int>;
+    { B::x2_channels } -> std::convertible_to<int>;
+    { B::make() } -> std::same_as<typename B::network>;
+    { net.x1_shape(s) } -> std::same_as<tensor::Shape4>;
+    { net.x2_shape(s) } -> std::same_as<tensor::Shape4>;
+}
+&&(B::x1_channels > 0) && (B::x2_channels > 0);
+
+/// Widths of everything after the backbones (docs/networks.md, one column per preset).
+struct HeadSpec {
+    int corr_dim;                ///< C: F, pano features, correlation
+    int embed_dim;               ///< D: query embedding E (layout decoder input)
+    std::array<int, 4> layout;   ///< layout decoder conv widths (last = head width)
+    int r_dim;                   ///< r1/r2/r3 output channels
+    int r_star_dim;              ///< R* channels
+    std::array<int, 5> mask;     ///< mask decoder block1..block5 output channels
+    int head_features;           ///< classification / regression feature size
+    std::array<int, 3> compress; ///< pano_bb_compress conv1..conv3 channels
+    std::array<int, 3> mlp;      ///< pose_estimator_mlp fc1..fc3 widths
+};
+
+/// Paper configuration: EfficientNetV2-S query, DenseNet-121 panorama, 640-d correlation.
+struct PaperConfig {
+    static constexpr std::string_view name = "paper";
+    using query_backbone = EfficientNetV2S;
+    static constexpr int query_size = 256;
+    static constexpr DenseNetSpec pano{32, {6, 12, 24, 16}, 64, 4};
+    static constexpr HeadSpec head{640,
+                                   256,
+                                   {128, 64, 32, 32},
+                                   256,
+                                   512,
+                                   {256, 128, 64, 32, 16},
+                                   256,
+                                   {320, 160, 80},
+                                   {1280, 640, 128}};
+};
+
+/// The paper's ablation with a ResNet-18 query backbone (128 + 512 = 640: no dim_adaption).
+struct ResNet18Config {
+    static constexpr std::string_view name = "resnet18";
+    using query_backbone = ResNetQuery<ResNetSpec{{64, 128, 256, 512}, {2, 2, 2, 2}}>;
+    static constexpr int query_size = 256;
+    static constexpr DenseNetSpec pano = PaperConfig::pano;
+    static constexpr HeadSpec head = PaperConfig::head;
+};
+
+/// The small shipped model: same graph, narrow backbones and heads, 128² queries.
+struct MiniConfig {
+    static constexpr std::string_view name = "mini";
+    using query_backbone = ResNetQuery<ResNetSpec{{16, 32, 64, 128}, {1, 1, 1, 1}}>;
+    static constexpr int query_size = 128;
+    static constexpr DenseNetSpec pano{16, {2, 2, 2, 2}, 32, 2};
+    static constexpr HeadSpec head{64, 64,           {32, 16, 8, 8}, 32, 64, {32, 16, 8, 8, 8},
+                                   64, {48, 32, 16}, {256, 128, 64}};
+};
+
+/// Panorama input geometry shared by every configuration (rendered semantic panoramas).
+struct PanoGeometry {
+    static constexpr int height = 128, width = 256;
+    static constexpr int feature_h = 7, feature_w = 15; ///< DenseNet output with stride-1 trans3
+    /// R* resized by int(size · 1.2) (PANO_BB_EXTENSION_FACTOR) for the heads: 8×18.
+    static constexpr int head_h = feature_h * 12 / 10, head_w = feature_w * 12 / 10;
+    static constexpr int anchors = head_h * head_w * 35;
+    static constexpr int query_feature = 7; ///< F is resized to 7×7
+};
+static_assert(PanoGeometry::head_h == 8 && PanoGeometry::head_w == 18 &&
+              PanoGeometry::anchors == 5040);
+
+/// A complete network configuration.
+template <class C>
+concept NetworkConfig = requires {
+    { C::name } -> std::convertible_to<std::string_view>;
+    { C::query_size } -> std::convertible_to<int>;
+    { C::pano } -> std::convertible_to<DenseNetSpec>;
+    { C::head } -> std::convertible_to<HeadSpec>;
+}
+&&QueryBackbone<typename C::query_backbone> && (C::query_size % 32 == 0) && (C::head.r_dim > 0) &&
+    (C::head.corr_dim > 0);
+
+static_assert(NetworkConfig<PaperConfig> && NetworkConfig<ResNet18Config> &&
+              NetworkConfig<MiniConfig>);
+
+} // namespace spvloc::nn

@@ -1,0 +1,201 @@
+// SPDX-License-Identifier: Apache-2.0
+/// @file 2-D convolution (any square kernel, stride, zero padding, groups) on NCHW views:
+/// 1×1 as a plain GEMM, depth-wise directly, everything else as im2col + GEMM, batched over
+/// samples when the maps are small so that the GEMM stays wide.
+#pragma once
+
+#include <algorithm>
+#include <cstdint>
+
+#include <spvloc/core/parallel.hpp>
+#include <spvloc/nn/ops/pointwise.hpp>
+#include <spvloc/nn/workspace.hpp>
+#include <spvloc/tensor/gemm.hpp>
+
+namespace spvloc::nn {
+
+/// Hyper-parameters of a convolution, as torch.nn.Conv2d (square kernel, symmetric zero pad).
+struct Conv2dSpec {
+    int in_channels = 1;
+    int out_channels = 1;
+    int kernel = 3;
+    int stride = 1;
+    int padding = 0;
+    int groups = 1;
+    bool bias = false;
+
+    friend constexpr bool operator==(const Conv2dSpec&, const Conv2dSpec&) = default;
+    /// PyTorch's output size formula for one spatial dimension.
+    [[nodiscard]] constexpr int out_size(int in) const noexcept {
+        return (in + 2 * padding - kernel) / stride + 1;
+    }
+    /// Output shape for input shape `in`.
+    [[nodiscard]] constexpr Shape4 output_shape(Shape4 in) const noexcept {
+        return {in.n, out_channels, out_size(in.h), out_size(in.w)};
+    }
+    /// True for a depth-wise convolution (groups = in = out channels).
+    [[nodiscard]] constexpr bool depthwise() const noexcept {
+        return groups == in_channels && groups == out_channels && groups > 1;
+    }
+    /// Multiply-accumulates per output element.
+    [[nodiscard]] constexpr std::int64_t macs_per_output() const noexcept {
+        return std::int64_t(in_channels / groups) * kernel * kernel;
+    }
+};
+
+/// Depth-wise correlation/convolution: out[n,c] = sum_{i,j} w[c,i,j] · in[n,c, y·s−p+i, x·s−p+j]
+/// (cross-correlation, zero padding, no flip). `weight` holds k×k values per channel;
+/// `weight_batch_stride` is 0 when one kernel set serves every sample (SPVLoc's query kernel F̂
+/// shared across panoramas) and C·k·k for per-sample kernels. No epilogue bias when null.
+inline void depthwise_conv2d(View4<const float> in, View4<float> out, const float* weight,
+                             std::int64_t weight_batch_stride, int kernel, int stride, int padding,
+                             const Epilogue& e) noexcept {
+    if (out.empty())
+        return;
+    const int c = in.shape.c, ih = in.shape.h, iw = in.shape.w;
+    const int oh = out.shape.h, ow = out.shape.w;
+    SPVLOC_ASSERT(out.shape.c == c && out.shape.n == in.shape.n);
+    parallel_for(0, std::int64_t(in.shape.n) * c, [&](std::int64_t idx) {
+        const int n = int(idx / c), ch = int(idx % c);
+        const float* src = in.plane(n, ch);
+        float* dst = out.plane(n, ch);
+        const float* w = weight + n * weight_batch_stride + std::int64_t(ch) * kernel * kernel;
+        std::fill(dst, dst + std::int64_t(oh) * ow, 0.f);
+        for (int i = 0; i < kernel; ++i)
+            for (int j = 0; j < kernel; ++j) {
+                const float wv = w[i * kernel + j];
+                // valid x range: 0 <= x*stride - padding + j < iw
+                const int x0 = std::max(0, (padding - j + stride - 1) / stride);
+                const int last = iw - 1 + padding - j;
+                const int x1 = last < 0 ? 0 : std::min(ow, last / stride + 1);
+                for (int y = 0; y < oh; ++y) {
+                    const int sy = y * stride - padding + i;
+                    if (sy < 0 || sy >= ih)
+                        continue;
+                    const float* row = src + std::int64_t(sy) * iw - padding + j;
+                    float* orow = dst + std::int64_t(y) * ow;
+                    if (stride == 1)
+                        for (int x = x0; x < x1; ++x)
+                            orow[x] += wv * row[x];
+                    else
+                        for (int x = x0; x < x1; ++x)
+                            orow[x] += wv * row[x * stride];
+                }
+            }
+        const float* res = e.residual.empty() ? nullptr : e.residual.plane(n, ch);
+        apply_epilogue(dst, std::int64_t(oh) * ow, ch, e, res);
+    });
+}
+
+namespace detail {
+
+/// im2col of samples [n0, n0+nb), output rows [y0, y1), channels [c0, c0+cg) into `col`
+/// (rows: c·k·k + i·k + j; columns: sample-major, then output pixels), `ld` columns per row.
+inline void im2col(View4<const float> in, const Conv2dSpec& s, int c0, int cg, int n0, int nb,
+                   int y0, int y1, int ow, float* col, std::int64_t ld) noexcept {
+    const int k = s.kernel, ih = in.shape.h, iw = in.shape.w;
+    const std::int64_t cols_per_sample = std::int64_t(y1 - y0) * ow;
+    parallel_for(0, std::int64_t(cg) * k * k, [&](std::int64_t r) {
+        const int cc = int(r / (k * k)), i = int(r / k % k), j = int(r % k);
+        float* dst_row = col + r * ld;
+        for (int b = 0; b < nb; ++b) {
+            const float* src = in.plane(n0 + b, c0 + cc);
+            float* dst = dst_row + b * cols_per_sample;
+            for (int y = y0; y < y1; ++y) {
+                const int sy = y * s.stride - s.padding + i;
+                float* d = dst + std::int64_t(y - y0) * ow;
+                if (sy < 0 || sy >= ih) {
+                    std::fill(d, d + ow, 0.f);
+                    continue;
+                }
+                const float* row = src + std::int64_t(sy) * iw;
+                for (int x = 0; x < ow; ++x) {
+                    const int sx = x * s.stride - s.padding + j;
+                    d[x] = (sx >= 0 && sx < iw) ? row[sx] : 0.f;
+                }
+            }
+        }
+    });
+}
+
+/// Floats of im2col buffer a convolution may use (bounded so that big maps are tiled by rows).
+inline constexpr std::int64_t im2col_budget = std::int64_t(1) << 22;
+
+} // namespace detail
+
+/// out = epilogue(conv(in, weight)). `weight` is PyTorch's [out, in/groups, k, k] layout.
+/// Scratch (im2col, batched GEMM output) comes from `ws`; planning views are skipped.
+inline void conv2d(View4<const float> in, View4<float> out, const float* weight,
+                   const Conv2dSpec& s, const Epilogue& e, Workspace& ws) noexcept {
+    SPVLOC_ASSERT(in.shape.c == s.in_channels);
+    SPVLOC_ASSERT(out.shape == s.output_shape(in.shape));
+    if (s.depthwise()) {
+        depthwise_conv2d(in, out, weight, 0, s.kernel, s.stride, s.padding, e);
+        return;
+    }
+    const int nbatch = in.shape.n, oh = out.shape.h, ow = out.shape.w;
+    const std::int64_t ohw = std::int64_t(oh) * ow;
+    const int cin_g = s.in_channels / s.groups, cout_g = s.out_channels / s.groups;
+    const std::int64_t kdim = std::int64_t(cin_g) * s.kernel * s.kernel;
+    const bool pointwise_conv = s.kernel == 1 && s.stride == 1 && s.padding == 0;
+
+    if (pointwise_conv && (ohw >= 256 || nbatch == 1)) {
+        if (out.empty())
+            return;
+        for (int n = 0; n < nbatch; ++n)
+            for (int g = 0; g < s.groups; ++g)
+                tensor::gemm(cout_g, int(ohw), int(kdim), weight + g * cout_g * kdim, kdim,
+                             in.plane(n, g * cin_g), ohw, out.plane(n, g * cout_g), ohw);
+        apply_epilogue(out, e);
+        return;
+    }
+
+    // Tile: several whole samples per GEMM when maps are small, row bands when they are big.
+    const std::int64_t max_cols = std::max<std::int64_t>(ow, detail::im2col_budget / kdim);
+    const int samples_per_tile =
+        ohw >= max_cols ? 1 : int(std::min<std::int64_t>(nbatch, max_cols / ohw));
+    const int rows_per_tile =
+        samples_per_tile > 1 ? oh : int(std::max<std::int64_t>(1, max_cols / ow));
+    const std::int64_t tile_cols =
+        std::int64_t(samples_per_tile) * std::min(rows_per_tile, oh) * ow;
+    const bool batched = samples_per_tile > 1;
+
+    WorkspaceScope scope(ws);
+    float* col = ws.alloc(std::size_t(kdim * tile_cols));
+    float* tmp = batched ? ws.alloc(std::size_t(cout_g * tile_cols)) : nullptr;
+    if (out.empty())
+        return;
+
+    for (int n0 = 0; n0 < nbatch; n0 += samples_per_tile) {
+        const int nb = std::min(samples_per_tile, nbatch - n0);
+        for (int y0 = 0; y0 < oh; y0 += rows_per_tile) {
+            const int y1 = std::min(oh, y0 + rows_per_tile);
+            const std::int64_t cols = std::int64_t(nb) * (y1 - y0) * ow;
+            for (int g = 0; g < s.groups; ++g) {
+                const float* wg = weight + g * cout_g * kdim;
+                if (pointwise_conv) {
+                    // 1×1 over several small samples: gather them side by side, no im2col.
+                    for (int b = 0; b < nb; ++b)
+                        for (int c = 0; c < cin_g; ++c)
+                            std::copy_n(in.plane(n0 + b, g * cin_g + c), ohw,
+                                        col + c * cols + b * ohw);
+                } else {
+                    detail::im2col(in, s, g * cin_g, cin_g, n0, nb, y0, y1, ow, col, cols);
+                }
+                if (!batched) {
+                    tensor::gemm(cout_g, int(cols), int(kdim), wg, kdim, col, cols,
+                                 out.plane(n0, g * cout_g) + std::int64_t(y0) * ow, ohw);
+                    continue;
+                }
+                tensor::gemm(cout_g, int(cols), int(kdim), wg, kdim, col, cols, tmp, cols);
+                parallel_for(0, std::int64_t(nb) * cout_g, [&](std::int64_t i) {
+                    const int b = int(i / cout_g), oc = int(i % cout_g);
+                    std::copy_n(tmp + oc * cols + b * ohw, ohw, out.plane(n0 + b, g * cout_g + oc));
+                });
+            }
+        }
+    }
+    apply_epilogue(out, e);
+}
+
+} // namespace spvloc::nn

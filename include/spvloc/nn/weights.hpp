@@ -1,0 +1,70 @@
+// SPDX-License-Identifier: Apache-2.0
+/// @file WeightSource concept and the binder that layers use to fetch weights by PyTorch name.
+#pragma once
+
+#include <algorithm>
+#include <concepts>
+#include <cstdint>
+#include <functional>
+#include <optional>
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <spvloc/core/error.hpp>
+#include <spvloc/tensor/weight_view.hpp>
+
+namespace spvloc::nn {
+
+/// Anything that finds a float32 tensor by its PyTorch state_dict key (io::SafeTensors, a map in
+/// a test). `find` returns nullopt for an unknown name; the network never parses files itself.
+template <class S>
+concept WeightSource = requires(const S& s, std::string_view name) {
+    { s.find(name) } -> std::convertible_to<std::optional<tensor::WeightView>>;
+};
+
+/// Type-erased WeightSource plus a name prefix, so that layers bind without being templates.
+class Weights {
+  public:
+    template <WeightSource S>
+    explicit Weights(const S& source)
+        : find_([&source](std::string_view n) -> std::optional<tensor::WeightView> {
+              return source.find(n);
+          }) {}
+
+    /// The same source with `prefix` + "." appended to the current prefix.
+    [[nodiscard]] Weights operator[](std::string_view prefix) const {
+        Weights w = *this;
+        w.prefix_ = prefix_ + std::string(prefix) + ".";
+        return w;
+    }
+    [[nodiscard]] Weights operator[](int index) const { return (*this)[std::to_string(index)]; }
+
+    /// Full key of `name` under the current prefix.
+    [[nodiscard]] std::string key(std::string_view name) const {
+        return prefix_ + std::string(name);
+    }
+
+    /// Copy of the tensor `name`; throws config_error if it is missing and shape_error if its
+    /// shape differs from `shape` (both messages name the key and the shapes).
+    [[nodiscard]] std::vector<float> load(std::string_view name,
+                                          std::vector<std::int64_t> shape) const {
+        const std::string k = key(name);
+        const auto found = find_(k);
+        if (!found)
+            throw config_error("weights: missing tensor '" + k + "' (expected shape " +
+                               tensor::shape_string(shape) + ")");
+        if (!std::equal(found->shape.begin(), found->shape.end(), shape.begin(), shape.end()))
+            throw shape_error("weights: tensor '" + k + "' has shape " +
+                              tensor::shape_string(found->shape) + ", expected " +
+                              tensor::shape_string(shape));
+        return {found->data.begin(), found->data.end()};
+    }
+
+  private:
+    std::function<std::optional<tensor::WeightView>(std::string_view)> find_;
+    std::string prefix_;
+};
+
+} // namespace spvloc::nn

@@ -1,0 +1,116 @@
+// SPDX-License-Identifier: Apache-2.0
+/// @file Parity check of one network configuration against the PyTorch model's stage outputs
+/// (python/tools/make_parity.py; files found through SPVLOC_PARITY_DIR).
+#pragma once
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <string>
+
+#include <doctest/doctest.h>
+
+#include <spvloc/io/safetensors.hpp>
+#include <spvloc/nn/network.hpp>
+
+namespace spvloc::testing {
+
+/// Relative L2 error ||ours − ref|| / ||ref|| and the max-abs error of one stage; prints both.
+inline double check_stage(const std::string& config, const std::string& stage,
+                          std::span<const float> ours, const tensor::WeightView& ref,
+                          double tolerance = 1e-4) {
+    REQUIRE_MESSAGE(ours.size() == ref.data.size(),
+                    stage << ": " << ours.size() << " values, reference has " << ref.data.size());
+    double diff = 0, norm = 0, max_abs = 0;
+    for (std::size_t i = 0; i < ours.size(); ++i) {
+        const double d = double(ours[i]) - double(ref.data[i]);
+        diff += d * d;
+        norm += double(ref.data[i]) * ref.data[i];
+        max_abs = std::max(max_abs, std::abs(d));
+    }
+    const double rel = std::sqrt(diff) / std::max(std::sqrt(norm), 1e-30);
+    MESSAGE(config << " " << stage << ": rel " << rel << ", max-abs " << max_abs);
+    CHECK_MESSAGE(rel <= tolerance, config << " " << stage << " relative error " << rel);
+    return rel;
+}
+
+/// The reference tensor `name` of the io file, as an NCHW view (missing dims are 1).
+inline tensor::View4<const float> as_view(const tensor::WeightView& w) {
+    int d[4] = {1, 1, 1, 1};
+    const std::size_t r = w.shape.size();
+    for (std::size_t i = 0; i < r && i < 4; ++i)
+        d[4 - r + i] = int(w.shape[i]);
+    return {w.data.data(), {d[0], d[1], d[2], d[3]}};
+}
+
+/// Runs every stage of configuration `Config` and compares it with the reference.
+template <class Config> void run_parity() {
+    const char* dir = std::getenv("SPVLOC_PARITY_DIR");
+    REQUIRE_MESSAGE(dir != nullptr, "SPVLOC_PARITY_DIR is not set (run through ctest)");
+    const std::string name(Config::name);
+    const auto base = std::filesystem::path(dir);
+    REQUIRE_MESSAGE(std::filesystem::exists(base / (name + ".safetensors")),
+                    "missing parity weights " << (base / (name + ".safetensors")).string());
+    const io::SafeTensors weights(base / (name + ".safetensors"));
+    const io::SafeTensors ref(base / (name + "_io.safetensors"));
+    auto get = [&](const std::string& key) {
+        const auto t = ref.find(key);
+        REQUIRE_MESSAGE(t.has_value(), "reference stage '" << key << "' is missing");
+        return *t;
+    };
+
+    nn::SpvlocNetwork<Config> net(weights, 4);
+    nn::QueryFeatures q;
+    net.encode_query(as_view(get("query")), q);
+    check_stage(name, "x1", q.x1.span(), get("x1"));
+    check_stage(name, "x2", q.x2.span(), get("x2"));
+    check_stage(name, "F", q.F.span(), get("F"));
+    check_stage(name, "f_hat", q.f_hat.span(), get("f_hat"));
+    check_stage(name, "f_tilde", q.f_tilde.span(), get("f_tilde"));
+
+    tensor::Tensor<float> e, layout;
+    net.embed(q, e);
+    check_stage(name, "E", e.span(), get("E"));
+    net.decode_layout(e, layout);
+    check_stage(name, "layout", layout.span(), get("layout"));
+
+    tensor::Tensor<float> feats;
+    net.encode_panoramas(as_view(get("pano")), feats);
+    check_stage(name, "pano_feat", feats.span(), get("pano_feat"));
+
+    // Later stages start from the reference's inputs so that each stage is judged on its own.
+    tensor::Tensor<float> corr, r_star, r_star_up;
+    net.correlate(q, as_view(get("pano_feat")), &corr, r_star, r_star_up);
+    check_stage(name, "corr", corr.span(), get("corr"));
+    check_stage(name, "r_star", r_star.span(), get("r_star"));
+    check_stage(name, "r_star_up", r_star_up.span(), get("r_star_up"));
+
+    tensor::Tensor<float> ref_r_star(as_view(get("r_star")).shape);
+    std::copy_n(get("r_star").data.data(), ref_r_star.size(), ref_r_star.data());
+    tensor::Tensor<float> ref_r_up(as_view(get("r_star_up")).shape);
+    std::copy_n(get("r_star_up").data.data(), ref_r_up.size(), ref_r_up.data());
+
+    tensor::Tensor<float, 3> cls, reg, boxes;
+    net.heads(ref_r_up, cls, reg);
+    check_stage(name, "cls", cls.span(), get("cls"));
+    check_stage(name, "reg", reg.span(), get("reg"));
+    net.decode_boxes(reg, boxes);
+    check_stage(name, "boxes", boxes.span(), get("boxes"));
+
+    std::vector<float> scores(std::size_t(feats.shape4().n));
+    net.score(q, as_view(get("pano_feat")), scores);
+    check_stage(name, "score", scores, get("score"));
+
+    tensor::Tensor<float> mask;
+    net.mask(ref_r_star, mask);
+    check_stage(name, "mask", mask.span(), get("mask"));
+
+    nn::PoseOutputs pose;
+    net.pose(ref_r_up, get("fov").data[0], pose);
+    check_stage(name, "pose_feat", pose.pose_feat.span(), get("pose_feat"));
+    check_stage(name, "pose_in", pose.pose_in.span(), get("pose_in"));
+    check_stage(name, "delta_t", pose.delta_t.span(), get("delta_t"));
+    check_stage(name, "log_q", pose.log_q.span(), get("log_q"));
+}
+
+} // namespace spvloc::testing
