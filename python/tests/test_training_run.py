@@ -98,3 +98,42 @@ def test_validation_localizes_against_a_grid():
     m = train_mod.validate(model, homes)
     assert m["val_queries"] == 2
     assert 0.0 <= m["recall_1m"] <= 1.0 and np.isfinite(m["median_t_all_m"])
+
+
+def test_trained_export_runs_identically_in_the_cpp_runtime(tmp_path):
+    """export -> safetensors -> C++ network (tests/nn parity check) == PyTorch, at every stage,
+    on weights changed by training steps (BN statistics and heads no longer at their init)."""
+    import subprocess
+    import sys
+
+    exe = os.path.join(os.environ.get("SPVLOC_BUILD_DIR", ""), "bin", "spvloc_tests_nn")
+    if not os.path.exists(exe):
+        pytest.skip(f"C++ nn tests not built ({exe}); set SPVLOC_BUILD_DIR")
+    sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "tools"))
+    import make_parity
+
+    torch.manual_seed(3)
+    model = build_model("mini")
+    model.train()
+    b = data_mod.OnlineBatches(data_mod.DataConfig(), 128, 2, seed=4, augment=False).batch(0)
+    opt = torch.optim.Adam(model.parameters(), lr=1e-2)
+    for _ in range(3):
+        out = train_mod.forward_batch(model, b)
+        total = model.gnn_loss(train_mod.batch_losses(model, model.gnn_loss, b, out, True))
+        opt.zero_grad()
+        total.backward()
+        opt.step()
+    cfg = tiny_config(tmp_path)
+    train_mod.export_best(str(tmp_path), model, cfg, 3, {"recall_1m": 0.0})
+    os.replace(tmp_path / "best.safetensors", tmp_path / "mini.safetensors")
+    loaded = export_mod.load_weights(str(tmp_path / "mini.safetensors")).eval()
+    gen = torch.Generator().manual_seed(11)
+    query = make_parity.make_query(128, gen)
+    pano = make_parity.make_panos(2, gen)
+    stages = make_parity.run_stages(loaded, query, pano, torch.tensor([1.1]))
+    meta = dict(export_mod.architecture_metadata(loaded.config), panos="2")
+    safetensors_io.save_file(stages, str(tmp_path / "mini_io.safetensors"), meta)
+    env = dict(os.environ, SPVLOC_PARITY_DIR=str(tmp_path))
+    r = subprocess.run([exe, "-tc=*mini*"], env=env, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-2000:]
+    assert "1 passed" in r.stdout
