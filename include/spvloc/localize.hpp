@@ -1,0 +1,10 @@
+// SPDX-License-Identifier: Apache-2.0
+/// @file Umbrella header of the localize module: reference grids, reference sets and their
+/// cache files, the Localizer and the result picture.
+#pragma once
+
+#include <spvloc/localize/grid.hpp>
+#include <spvloc/localize/localizer.hpp>
+#include <spvloc/localize/preprocess.hpp>
+#include <spvloc/localize/reference_set.hpp>
+#include <spvloc/localize/visualize.hpp>

@@ -1,0 +1,305 @@
+// SPDX-License-Identifier: Apache-2.0
+/// @file Localizer: one photo against a ReferenceSet (reference sections 1.0 and 7): preprocess,
+/// encode once, score every reference (the query-only parts F̂ and F̃ computed once), take the
+/// top n, run the pose head on them, compose world poses, and optionally refine by rendering a
+/// new panorama at the estimate.
+///
+/// Thread-safety: a Localizer owns its network, whose workspace makes it single-threaded. Use
+/// one Localizer per thread; they may share one immutable ReferenceSet and one SceneRenderer
+/// (its renders are const). Localizing many photos of one scene reuses the same Localizer.
+#pragma once
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <numeric>
+#include <optional>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include <spvloc/core/error.hpp>
+#include <spvloc/geometry/pinhole.hpp>
+#include <spvloc/geometry/pose.hpp>
+#include <spvloc/localize/preprocess.hpp>
+#include <spvloc/localize/reference_set.hpp>
+#include <spvloc/nn/network.hpp>
+#include <spvloc/render/scene_renderer.hpp>
+
+namespace spvloc::localize {
+
+/// Runtime options of one localization.
+struct LocalizeOptions {
+    int top_n = 3;              ///< candidates that get a pose (reference EVAL_TOP3)
+    int refine_iterations = 0;  ///< POSE_REFINE.MAX_ITERS (0 in every shipped reference config)
+    bool viewport_box = true;   ///< decode the best anchor's box in the chosen panorama
+    bool viewport_mask = false; ///< run the mask decoder on the chosen panorama
+};
+
+/// One pose hypothesis from one reference panorama.
+struct Candidate {
+    geometry::Pose pose;                                 ///< world_from_camera, OpenCV axes
+    float score = 0.0f;                                  ///< max anchor probability
+    int reference_index = -1;                            ///< into ReferenceSet
+    Eigen::Vector3d delta_t_m = Eigen::Vector3d::Zero(); ///< network Δt, world axes
+    Eigen::Vector3d log_q = Eigen::Vector3d::Zero();     ///< network rotation output
+};
+
+/// One refinement iteration: the panorama rendered at the previous estimate and its result.
+struct RefinementStep {
+    Eigen::Vector3d panorama_m = Eigen::Vector3d::Zero(); ///< where the panorama was rendered
+    int room = -1;                                        ///< whose geometry it shows
+    float score = 0.0f;
+    Eigen::Vector3d delta_t_m = Eigen::Vector3d::Zero();
+    geometry::Pose pose; ///< panorama_m + Δt, rotation from the new prediction
+};
+
+/// Wall-clock time of each stage in milliseconds.
+struct LocalizeTiming {
+    double preprocess_ms = 0, encode_ms = 0, score_ms = 0, pose_ms = 0, viewport_ms = 0,
+           refine_ms = 0, total_ms = 0;
+};
+
+/// The outcome of one localization.
+struct LocalizeResult {
+    std::vector<Candidate> candidates; ///< top n, best score first (initial estimates)
+    std::vector<float> scores;         ///< score of every reference, ReferenceSet order
+    std::vector<RefinementStep> refinement;
+    geometry::Pose pose; ///< the final estimate: candidates[0], or the last refinement step
+    /// Best anchor's decoded box in the chosen panorama (x1, y1, x2, y2) in panorama pixels;
+    /// x2 > 256 when it crosses the seam. All zero when not requested.
+    std::array<float, 4> box_px{};
+    /// Viewport mask of the chosen panorama (128×256, 0/1), empty unless requested.
+    std::vector<std::uint8_t> mask;
+    double fov_rad = 0.0; ///< horizontal FoV the network was conditioned on
+    LocalizeTiming timing;
+
+    [[nodiscard]] int best_reference() const noexcept {
+        return candidates.empty() ? -1 : candidates.front().reference_index;
+    }
+};
+
+/// Where a refinement panorama is rendered for an estimate: the estimate itself when its (x, y)
+/// lies on a room floor, otherwise the closest floor point of the nearest room (moved 5 cm
+/// inside); z is clamped into the scene's height range. Returns the position and its room.
+[[nodiscard]] inline std::pair<Eigen::Vector3d, int>
+refinement_position(const scene::Scene& scene, const Eigen::Vector3d& estimate_m) {
+    const scene::Bounds b = scene::scene_bounds(scene);
+    Eigen::Vector3d p = estimate_m;
+    p.z() = std::clamp(p.z(), b.min_m.z() + 0.05, b.max_m.z() - 0.05);
+    int room = scene::room_at(scene, p.x(), p.y());
+    if (room >= 0)
+        return {p, room};
+    double best = std::numeric_limits<double>::infinity();
+    Eigen::Vector2d best_xy = p.head<2>();
+    const Eigen::Vector2d q = p.head<2>();
+    for (int r = 0; r < int(scene.rooms.size()); ++r)
+        for (const auto& loop : detail::floor_loops(scene, r))
+            for (std::size_t i = 0, n = loop.size(); i < n; ++i) {
+                const Eigen::Vector2d a = loop[i], ab = loop[(i + 1) % n] - a;
+                const double t =
+                    std::clamp((q - a).dot(ab) / std::max(ab.squaredNorm(), 1e-18), 0.0, 1.0);
+                const Eigen::Vector2d c = a + t * ab;
+                if ((c - q).norm() >= best)
+                    continue;
+                // Step 5 cm into the room, along the edge normal that lands on its floor.
+                const Eigen::Vector2d nrm = Eigen::Vector2d(-ab.y(), ab.x()).normalized() * 0.05;
+                for (const Eigen::Vector2d& cand :
+                     {Eigen::Vector2d(c + nrm), Eigen::Vector2d(c - nrm)})
+                    if (scene::room_contains(scene, r, cand.x(), cand.y())) {
+                        best = (c - q).norm();
+                        best_xy = cand;
+                        room = r;
+                        break;
+                    }
+            }
+    if (room < 0)
+        throw config_error("refinement: no room floor near the estimate (" +
+                           std::to_string(estimate_m.x()) + ", " + std::to_string(estimate_m.y()) +
+                           ") m");
+    return {{best_xy.x(), best_xy.y(), p.z()}, room};
+}
+
+/// Localizes photos against one ReferenceSet with network configuration `Config`.
+template <nn::NetworkConfig Config> class Localizer {
+  public:
+    using Network = nn::SpvlocNetwork<Config>;
+
+    /// Builds the network from `weights` (throws config_error for another architecture) and
+    /// checks that `refs` was encoded by this architecture (a finer model check is the cache's,
+    /// see check_reference_cache). `renderer` (of the scene the references come from) is needed
+    /// only for refinement; `refs` and `renderer` must outlive the Localizer.
+    template <nn::WeightSource S>
+    Localizer(const S& weights, const ReferenceSet& refs,
+              const render::SceneRenderer* renderer = nullptr, int max_batch = 8)
+        : net_(weights, max_batch), refs_(&refs), renderer_(renderer) {
+        if (refs.architecture != Config::name)
+            throw config_error("reference set was encoded by a '" + refs.architecture +
+                               "' model, the localizer runs '" + std::string(Config::name) + "'");
+        if (refs.size() == 0)
+            throw config_error("reference set is empty");
+        const auto s = refs.features.shape4();
+        if (!(s == Network::pano_feature_shape(refs.size())))
+            throw shape_error("reference features " + s.str() + ", expected " +
+                              Network::pano_feature_shape(refs.size()).str());
+    }
+
+    [[nodiscard]] Network& network() noexcept { return net_; }
+    [[nodiscard]] const ReferenceSet& references() const noexcept { return *refs_; }
+
+    /// Localizes a photo whose full horizontal FoV (over its width) is `hfov_rad`.
+    /// Throws config_error for a FoV outside (0, π) and shape_error for an empty image.
+    [[nodiscard]] LocalizeResult localize(const geometry::ImageU8& image, double hfov_rad,
+                                          const LocalizeOptions& options = {}) {
+        check_image(image);
+        return localize(
+            image, geometry::PinholeCamera::from_fov(hfov_rad, image.width, image.height), options);
+    }
+
+    /// Localizes a photo taken with intrinsics `camera` (its size must be the image's).
+    [[nodiscard]] LocalizeResult localize(const geometry::ImageU8& image,
+                                          const geometry::PinholeCamera& camera,
+                                          const LocalizeOptions& options = {}) {
+        using clock = std::chrono::steady_clock;
+        const auto ms = [](clock::time_point a, clock::time_point b) {
+            return std::chrono::duration<double, std::milli>(b - a).count();
+        };
+        check_image(image);
+        if (camera.width() != image.width || camera.height() != image.height)
+            throw config_error("camera is " + std::to_string(camera.height()) + "x" +
+                               std::to_string(camera.width()) + " but the image is " +
+                               std::to_string(image.height) + "x" + std::to_string(image.width));
+        if (options.top_n < 1)
+            throw config_error("top_n must be at least 1, got " + std::to_string(options.top_n));
+        if (options.refine_iterations < 0)
+            throw config_error("refine_iterations must be >= 0");
+        if (options.refine_iterations > 0 && !renderer_)
+            throw config_error("refinement needs the scene (a SceneRenderer), none was given");
+        LocalizeResult res;
+        const auto t0 = clock::now();
+        const tensor::Tensor<float> input = preprocess_query(image, Config::query_size);
+        res.fov_rad = padded_camera(camera).horizontal_fov_rad();
+        const auto t1 = clock::now();
+        net_.encode_query(input.view(), query_);
+        const auto t2 = clock::now();
+        const int p = refs_->size();
+        res.scores.assign(std::size_t(p), 0.0f);
+        net_.score(query_, refs_->features.view(), res.scores);
+        const auto t3 = clock::now();
+
+        // Top n by score, descending; ties keep reference order. Fewer references than n
+        // repeat the last one, as the reference does.
+        std::vector<int> order(static_cast<std::size_t>(p), 0);
+        std::iota(order.begin(), order.end(), 0);
+        std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
+            return res.scores[std::size_t(a)] > res.scores[std::size_t(b)];
+        });
+        const int n = options.top_n;
+        std::vector<int> chosen;
+        for (int i = 0; i < n; ++i)
+            chosen.push_back(order[std::size_t(std::min(i, p - 1))]);
+        gather(chosen);
+        net_.correlate(query_, selected_.view(), nullptr, r_star_, r_star_up_);
+        net_.pose(r_star_up_, float(res.fov_rad), pose_out_);
+        for (int i = 0; i < n; ++i) {
+            Candidate c;
+            c.reference_index = chosen[std::size_t(i)];
+            c.score = res.scores[std::size_t(c.reference_index)];
+            c.delta_t_m = row(pose_out_.delta_t, i);
+            c.log_q = row(pose_out_.log_q, i);
+            c.pose = geometry::pose_from_network(
+                c.log_q, refs_->positions_m[std::size_t(c.reference_index)], c.delta_t_m);
+            res.candidates.push_back(c);
+        }
+        res.pose = res.candidates.front().pose;
+        const auto t4 = clock::now();
+        if (options.viewport_box || options.viewport_mask)
+            viewport(options, res);
+        const auto t5 = clock::now();
+        for (int k = 0; k < options.refine_iterations; ++k) {
+            res.refinement.push_back(refine(res.pose, float(res.fov_rad)));
+            res.pose = res.refinement.back().pose;
+        }
+        const auto t6 = clock::now();
+        res.timing = {ms(t0, t1), ms(t1, t2), ms(t2, t3), ms(t3, t4),
+                      ms(t4, t5), ms(t5, t6), ms(t0, t6)};
+        return res;
+    }
+
+  private:
+    static void check_image(const geometry::ImageU8& image) {
+        if (image.width <= 0 || image.height <= 0 || image.pixels.empty())
+            throw shape_error("query image is empty (" + std::to_string(image.height) + "x" +
+                              std::to_string(image.width) + ")");
+    }
+
+    static Eigen::Vector3d row(const tensor::Tensor<float, 2>& t, int i) {
+        const float* d = t.data() + std::size_t(i) * 3;
+        return {d[0], d[1], d[2]};
+    }
+
+    /// Copies the features of the chosen references into one batch.
+    void gather(const std::vector<int>& chosen) {
+        const auto s = refs_->features.shape4();
+        selected_.resize(tensor::Shape4{int(chosen.size()), s.c, s.h, s.w});
+        const std::size_t chw = std::size_t(s.chw());
+        for (std::size_t i = 0; i < chosen.size(); ++i)
+            std::copy_n(refs_->features.data() + std::size_t(chosen[i]) * chw, chw,
+                        selected_.data() + i * chw);
+    }
+
+    /// Box of the best anchor and (optionally) the mask of the top-1 panorama, whose R* and R*↑
+    /// are the first entries of the last correlate().
+    void viewport(const LocalizeOptions& options, LocalizeResult& res) {
+        const auto s = r_star_.shape4(), su = r_star_up_.shape4();
+        tensor::Tensor<float> rs(tensor::Shape4{1, s.c, s.h, s.w});
+        tensor::Tensor<float> ru(tensor::Shape4{1, su.c, su.h, su.w});
+        std::copy_n(r_star_.data(), rs.size(), rs.data());
+        std::copy_n(r_star_up_.data(), ru.size(), ru.data());
+        if (options.viewport_box) {
+            tensor::Tensor<float, 3> cls, reg, boxes;
+            net_.heads(ru, cls, reg);
+            net_.decode_boxes(reg, boxes);
+            int best = 0;
+            for (int a = 1; a < Network::anchor_count; ++a)
+                if (cls.data()[2 * a + 1] > cls.data()[2 * best + 1])
+                    best = a;
+            std::copy_n(boxes.data() + 4 * best, 4, res.box_px.begin());
+        }
+        if (options.viewport_mask) {
+            tensor::Tensor<float> logits;
+            net_.mask(rs, logits);
+            res.mask.resize(logits.size());
+            for (std::size_t i = 0; i < logits.size(); ++i)
+                res.mask[i] = logits.data()[i] > 0.0f ? 1 : 0; // sigmoid > 0.5
+        }
+    }
+
+    /// One refinement iteration from `estimate` (reference section 7.9): render a panorama at
+    /// the estimate, encode it, score it, run the pose head; new position = render position + Δt.
+    RefinementStep refine(const geometry::Pose& estimate, float fov_rad) {
+        RefinementStep step;
+        std::tie(step.panorama_m, step.room) =
+            refinement_position(renderer_->scene(), estimate.position_m());
+        pano_.resize(tensor::Shape4{1, 1, nn::PanoGeometry::height, nn::PanoGeometry::width});
+        render_reference_panorama(*renderer_, step.panorama_m, step.room, pano_.span());
+        net_.encode_panoramas(pano_.view(), selected_);
+        net_.score(query_, selected_.view(), std::span<float>(&step.score, 1));
+        net_.correlate(query_, selected_.view(), nullptr, r_star_, r_star_up_);
+        net_.pose(r_star_up_, fov_rad, pose_out_);
+        step.delta_t_m = row(pose_out_.delta_t, 0);
+        step.pose =
+            geometry::pose_from_network(row(pose_out_.log_q, 0), step.panorama_m, step.delta_t_m);
+        return step;
+    }
+
+    Network net_;
+    const ReferenceSet* refs_;
+    const render::SceneRenderer* renderer_;
+    nn::QueryFeatures query_;
+    nn::PoseOutputs pose_out_;
+    tensor::Tensor<float> selected_, r_star_, r_star_up_, pano_;
+};
+
+} // namespace spvloc::localize

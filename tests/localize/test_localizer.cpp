@@ -1,0 +1,204 @@
+// SPDX-License-Identifier: Apache-2.0
+/// @file End-to-end localization mechanics on generated homes: prepare (render + encode), the
+/// reference cache round trip and its refusal of mismatches, pose composition with a pose head
+/// of known output, refinement bookkeeping, and shapes/plumbing with random mini weights.
+#include <filesystem>
+
+#include <doctest/doctest.h>
+
+#include <spvloc/geometry/query_rotation.hpp>
+#include <spvloc/localize.hpp>
+#include <spvloc/render/photo.hpp>
+#include <spvloc/scene/synth.hpp>
+
+#include "localize/synthetic_weights.hpp"
+
+using namespace spvloc;
+using Mini = nn::MiniConfig;
+
+namespace {
+
+const std::filesystem::path out_dir = std::filesystem::path(SPVLOC_TEST_OUTPUT_DIR) / "localize";
+
+/// Random mini weights shared by the test cases (discovery runs once).
+const testing::SyntheticWeights& mini_weights() {
+    static const testing::SyntheticWeights w = testing::random_weights<Mini>(3);
+    return w;
+}
+
+struct Home {
+    scene::Scene scene;
+    render::SceneRenderer renderer;
+    explicit Home(std::uint64_t seed) : scene(scene::generate_home(seed)), renderer(scene) {}
+};
+
+/// A photo of the home from a pose inside room `room`, looking along +x (yaw 90°).
+geometry::ImageU8 photo(const Home& home, const Eigen::Vector3d& at, int size = 96) {
+    const render::PhotoRenderer photos(home.scene);
+    const auto cam = geometry::PinholeCamera::from_fov(pi / 2, size, size);
+    return photos.perspective(geometry::query_pose(at, {pi / 2, 0, 0}), cam);
+}
+
+} // namespace
+
+TEST_CASE("prepare renders and encodes one panorama per grid point; the cache round-trips") {
+    std::filesystem::create_directories(out_dir);
+    const Home home(5);
+    nn::SpvlocNetwork<Mini> net(mini_weights(), 4);
+    int calls = 0, last_done = 0;
+    const auto refs = localize::prepare(home.scene, home.renderer, net, localize::room_grid,
+                                        "fp-test", [&](int done, int total) {
+                                            ++calls;
+                                            CHECK(done > last_done);
+                                            CHECK(done <= total);
+                                            last_done = done;
+                                        });
+    const auto grid = localize::make_grid(home.scene, localize::room_grid);
+    REQUIRE(refs.size() == int(grid.size()));
+    CHECK(last_done == refs.size());
+    CHECK(calls == (refs.size() + 3) / 4);
+    CHECK(refs.features.shape4() == nn::SpvlocNetwork<Mini>::pano_feature_shape(refs.size()));
+    CHECK(refs.architecture == "mini");
+
+    // Features of one reference equal a direct encoding of its panorama.
+    const int k = refs.size() - 1;
+    tensor::Tensor<float> pano(tensor::Shape4{1, 1, 128, 256}), feat;
+    localize::render_reference_panorama(home.renderer, refs.positions_m[std::size_t(k)],
+                                        refs.rooms[std::size_t(k)], pano.span());
+    net.encode_panoramas(pano.view(), feat);
+    const std::size_t chw = feat.size();
+    for (std::size_t i = 0; i < chw; i += 97)
+        REQUIRE(feat.data()[i] ==
+                doctest::Approx(refs.features.data()[std::size_t(k) * chw + i]).epsilon(1e-5));
+
+    const auto path = out_dir / "cache.safetensors";
+    localize::write_reference_cache(path, refs);
+    const auto back = localize::read_reference_cache(path);
+    CHECK(back.architecture == refs.architecture);
+    CHECK(back.model_fingerprint == "fp-test");
+    CHECK(back.scene_fingerprint == localize::scene_fingerprint(home.scene));
+    CHECK(back.grid == localize::room_grid);
+    REQUIRE(back.size() == refs.size());
+    for (int i = 0; i < refs.size(); ++i) {
+        CHECK((back.positions_m[std::size_t(i)] - refs.positions_m[std::size_t(i)]).norm() < 1e-6);
+        CHECK(back.rooms[std::size_t(i)] == refs.rooms[std::size_t(i)]);
+    }
+    CHECK(std::equal(back.features.span().begin(), back.features.span().end(),
+                     refs.features.span().begin()));
+
+    localize::CacheExpectation want{"mini", "fp-test", localize::scene_fingerprint(home.scene),
+                                    localize::room_grid};
+    CHECK_NOTHROW(localize::check_reference_cache(back, want));
+    want.model_fingerprint = "other";
+    CHECK_THROWS_WITH_AS(localize::check_reference_cache(back, want),
+                         doctest::Contains("model fingerprint"), config_error);
+    want = {"paper", "fp-test", std::nullopt, std::nullopt};
+    CHECK_THROWS_WITH_AS(localize::check_reference_cache(back, want),
+                         doctest::Contains("architecture"), config_error);
+    want = {"mini", "fp-test", localize::scene_fingerprint(scene::generate_home(6)), std::nullopt};
+    CHECK_THROWS_WITH_AS(localize::check_reference_cache(back, want),
+                         doctest::Contains("scene fingerprint"), config_error);
+    want = {"mini", "fp-test", std::nullopt, localize::reference_grid};
+    CHECK_THROWS_WITH_AS(localize::check_reference_cache(back, want), doctest::Contains("grid"),
+                         config_error);
+}
+
+TEST_CASE("a pose head with known output composes the predicted world pose exactly") {
+    std::filesystem::create_directories(out_dir);
+    const Home home(11);
+    // The truth: a camera 0.4 m right of / 0.3 m in front of the reference, yawed 30°, pitched.
+    const geometry::Pose truth_rotation =
+        geometry::query_pose({0, 0, 0}, {deg_to_rad(30), deg_to_rad(-5), deg_to_rad(3)});
+    const Eigen::Vector3d dt(0.4, -0.3, 0.1);
+    testing::SyntheticWeights w = mini_weights();
+    testing::set_constant_pose_head(w, dt, geometry::network_rotation_target(truth_rotation));
+    // Through a file, as the CLI loads it; the model fingerprint is the file content's.
+    const auto path = out_dir / "known_pose.safetensors";
+    w.write(path);
+    const io::SafeTensors file(path);
+
+    nn::SpvlocNetwork<Mini> encoder(file, 8);
+    const auto refs =
+        localize::prepare(home.scene, home.renderer, encoder, localize::reference_grid,
+                          localize::model_fingerprint(file));
+    // The fingerprint follows the weights' content: another model differs, a re-read agrees.
+    mini_weights().write(out_dir / "random.safetensors");
+    CHECK(refs.model_fingerprint == localize::model_fingerprint(io::SafeTensors(path)));
+    CHECK(refs.model_fingerprint !=
+          localize::model_fingerprint(io::SafeTensors(out_dir / "random.safetensors")));
+    localize::Localizer<Mini> loc(file, refs, &home.renderer);
+    const auto& q = refs.positions_m.front();
+    const auto img = photo(home, q);
+    localize::LocalizeOptions opt;
+    opt.top_n = 3;
+    const auto res = loc.localize(img, pi / 2, opt);
+    REQUIRE(res.candidates.size() == 3);
+    CHECK(res.scores.size() == std::size_t(refs.size()));
+    CHECK(res.fov_rad == doctest::Approx(pi / 2));
+    for (const auto& c : res.candidates) {
+        const Eigen::Vector3d expect = refs.positions_m[std::size_t(c.reference_index)] + dt;
+        CHECK((c.pose.position_m() - expect).norm() < 1e-5);
+        CHECK((c.pose.rotation() - truth_rotation.rotation()).cwiseAbs().maxCoeff() < 1e-5);
+        CHECK(c.score == res.scores[std::size_t(c.reference_index)]);
+    }
+    for (std::size_t i = 1; i < res.candidates.size(); ++i)
+        CHECK(res.candidates[i - 1].score >= res.candidates[i].score);
+    CHECK(res.candidates[0].score == *std::max_element(res.scores.begin(), res.scores.end()));
+    CHECK(res.pose.position_m() == res.candidates[0].pose.position_m());
+
+    // Refinement: each iteration renders at the previous estimate (inside a room here) and
+    // adds the same Δt again.
+    opt.refine_iterations = 2;
+    const auto ref2 = loc.localize(img, pi / 2, opt);
+    REQUIRE(ref2.refinement.size() == 2);
+    Eigen::Vector3d prev = ref2.candidates[0].pose.position_m();
+    for (const auto& step : ref2.refinement) {
+        const auto [at, room] = localize::refinement_position(home.scene, prev);
+        CHECK((step.panorama_m - at).norm() < 1e-12);
+        CHECK(step.room == room);
+        CHECK((step.pose.position_m() - (step.panorama_m + dt)).norm() < 1e-5);
+        CHECK((step.pose.rotation() - truth_rotation.rotation()).cwiseAbs().maxCoeff() < 1e-5);
+        prev = step.pose.position_m();
+    }
+    CHECK(ref2.pose.position_m() == ref2.refinement.back().pose.position_m());
+}
+
+TEST_CASE("random mini weights: shapes, viewport outputs and input errors") {
+    const Home home(2);
+    const auto& w = mini_weights();
+    nn::SpvlocNetwork<Mini> encoder(w, 8);
+    const auto refs =
+        localize::prepare(home.scene, home.renderer, encoder, localize::room_grid, "random");
+    localize::Localizer<Mini> loc(w, refs, &home.renderer);
+    const auto img = photo(home, refs.positions_m.back(), 160);
+    localize::LocalizeOptions opt;
+    opt.top_n = refs.size() + 2; // more than there are: the last one repeats
+    opt.viewport_mask = true;
+    const auto res = loc.localize(img, geometry::PinholeCamera::from_fov(1.2, 160, 160), opt);
+    REQUIRE(res.candidates.size() == std::size_t(refs.size() + 2));
+    CHECK(res.candidates.back().reference_index ==
+          res.candidates[res.candidates.size() - 3].reference_index);
+    CHECK(res.mask.size() == 128u * 256u);
+    for (float v : res.box_px)
+        CHECK(std::isfinite(v));
+    CHECK(res.box_px[2] >= res.box_px[0]);
+    CHECK(res.timing.total_ms > 0.0);
+    for (const auto& c : res.candidates)
+        CHECK(geometry::is_rotation_matrix(c.pose.rotation(), 1.0, 1e-5));
+    // Non-square photos are accepted (padded).
+    const auto wide = render::PhotoRenderer(home.scene)
+                          .perspective(geometry::query_pose(refs.positions_m[0], {0, 0, 0}),
+                                       geometry::PinholeCamera::from_fov(1.5, 120, 68));
+    CHECK(loc.localize(wide, 1.5).candidates.size() == 3);
+
+    CHECK_THROWS_AS((void)loc.localize(geometry::ImageU8{}, 1.0), shape_error);
+    CHECK_THROWS_AS((void)loc.localize(img, 0.0), config_error);
+    CHECK_THROWS_AS((void)loc.localize(img, pi), config_error);
+    localize::Localizer<Mini> no_scene(w, refs);
+    opt.refine_iterations = 1;
+    CHECK_THROWS_WITH_AS((void)no_scene.localize(img, 1.0, opt), doctest::Contains("scene"),
+                         config_error);
+    localize::ReferenceSet other = refs;
+    other.architecture = "paper";
+    CHECK_THROWS_AS(localize::Localizer<Mini>(w, other), config_error);
+}

@@ -1,0 +1,60 @@
+// SPDX-License-Identifier: Apache-2.0
+/// @file `spvloc prepare`: renders and encodes the reference panoramas of a scene once and
+/// writes them as a reference cache for `spvloc localize --cache`.
+#include <cstdio>
+#include <string>
+
+#include <spvloc/core/parallel.hpp>
+#include <spvloc/localize/reference_set.hpp>
+#include <spvloc/scene/s3d.hpp>
+
+#include "cli.hpp"
+#include "localize_common.hpp"
+
+namespace {
+
+using spvloc::cli::Args;
+using spvloc::cli::usage_error;
+
+int run(const Args& args) {
+    std::set<std::string> allowed{"model", "out", "threads", "help"};
+    allowed.insert(spvloc::cli::grid_options.begin(), spvloc::cli::grid_options.end());
+    args.allow_only(allowed);
+    if (args.positional().size() != 1)
+        throw usage_error("expected one SCENE (folder or annotation_3d.json)");
+    const std::string scene_path = args.positional()[0];
+    const std::string out = args.str("out");
+    const auto grid = spvloc::cli::grid_from_args(args);
+    if (args.has("threads"))
+        spvloc::set_thread_count(int(args.integer("threads", 0)));
+
+    const spvloc::scene::Scene scene = spvloc::scene::read_scene(scene_path);
+    const spvloc::io::SafeTensors weights(args.str("model"));
+    const std::string model_fp = spvloc::localize::model_fingerprint(weights);
+    const spvloc::render::SceneRenderer renderer(scene);
+    return spvloc::cli::with_architecture(weights, [&]<class Config>() {
+        spvloc::nn::SpvlocNetwork<Config> net(weights, 8);
+        spvloc::localize::PrepareTiming timing;
+        const auto refs = spvloc::cli::prepare_with_progress(scene, renderer, net, grid, model_fp,
+                                                             scene_path, &timing);
+        spvloc::localize::write_reference_cache(out, refs);
+        std::printf("%d reference panoramas (%s grid, step %.3f m, z %.3f m), model '%s' %s\n"
+                    "render %.1f ms, encode %.1f ms (%.2f ms per reference)\nwrote %s\n",
+                    refs.size(),
+                    std::string(spvloc::localize::grid_scheme_name(grid.scheme)).c_str(),
+                    grid.step_mm * 1e-3, grid.height_mm * 1e-3, refs.architecture.c_str(),
+                    refs.model_fingerprint.c_str(), timing.render_ms, timing.encode_ms,
+                    (timing.render_ms + timing.encode_ms) / refs.size(), out.c_str());
+        return 0;
+    });
+}
+
+const spvloc::cli::Registrar registrar{
+    "prepare",
+    {"prepare SCENE --model M [--grid global|rooms --grid-step M --height M --threads N] "
+     "--out CACHE",
+     "render and encode a scene's reference panoramas into a cache file",
+     {"help"},
+     run}};
+
+} // namespace

@@ -1,0 +1,80 @@
+// SPDX-License-Identifier: Apache-2.0
+/// @file Shared by `spvloc prepare` and `spvloc localize`: the one place where a weight file's
+/// `architecture` metadata picks a compile-time network configuration (docs/networks.md), grid
+/// options, and reference preparation with progress on stderr.
+#pragma once
+
+#include <cstdio>
+#include <filesystem>
+#include <string>
+
+#include <spvloc/core/error.hpp>
+#include <spvloc/io/safetensors.hpp>
+#include <spvloc/localize/reference_set.hpp>
+#include <spvloc/nn/config.hpp>
+
+#include "cli.hpp"
+
+namespace spvloc::cli {
+
+/// Calls `fn.template operator()<Config>()` with the configuration named by the file's
+/// architecture metadata and returns its result. Throws config_error naming the file when the
+/// metadata is missing or names no shipped configuration.
+template <class Fn> decltype(auto) with_architecture(const io::SafeTensors& weights, Fn&& fn) {
+    const auto arch = weights.metadata("architecture");
+    if (!arch)
+        throw config_error(weights.path() +
+                           ": no 'architecture' metadata; expected paper, resnet18 or mini");
+    if (*arch == nn::PaperConfig::name)
+        return fn.template operator()<nn::PaperConfig>();
+    if (*arch == nn::ResNet18Config::name)
+        return fn.template operator()<nn::ResNet18Config>();
+    if (*arch == nn::MiniConfig::name)
+        return fn.template operator()<nn::MiniConfig>();
+    throw config_error(weights.path() + ": architecture '" + *arch +
+                       "' is not one of paper, resnet18, mini");
+}
+
+/// Grid options shared by prepare and localize (names of the grid flags).
+inline const std::set<std::string> grid_options{"grid", "grid-step", "height"};
+
+/// The grid of --grid global|rooms, --grid-step M and --height M over the reference's default.
+[[nodiscard]] inline localize::GridSpec grid_from_args(const Args& args) {
+    localize::GridOverrides o;
+    try {
+        if (args.has("grid"))
+            o.scheme = localize::parse_grid_scheme(args.str("grid"));
+        if (args.has("grid-step"))
+            o.step_m = args.number("grid-step");
+        if (args.has("height"))
+            o.height_m = args.number("height");
+        return localize::apply_overrides(localize::reference_grid, o);
+    } catch (const config_error& e) {
+        throw usage_error(e.what());
+    }
+}
+
+/// Renders and encodes the references of `scene` with network `net`, printing progress on
+/// stderr (a line per 10 % on a pipe, a carriage-return counter on a terminal).
+template <nn::NetworkConfig Config>
+[[nodiscard]] localize::ReferenceSet
+prepare_with_progress(const scene::Scene& scene, const render::SceneRenderer& renderer,
+                      nn::SpvlocNetwork<Config>& net, const localize::GridSpec& grid,
+                      const std::string& model_fp, const std::string& scene_path,
+                      localize::PrepareTiming* timing = nullptr) {
+    int last_decile = -1;
+    auto refs = localize::prepare(
+        scene, renderer, net, grid, model_fp,
+        [&](int done, int total) {
+            const int decile = done * 10 / total;
+            if (decile != last_decile || done == total)
+                std::fprintf(stderr, "prepare: %d/%d reference panoramas rendered and encoded\n",
+                             done, total);
+            last_decile = decile;
+        },
+        timing);
+    refs.scene_path = std::filesystem::absolute(scene_path).string();
+    return refs;
+}
+
+} // namespace spvloc::cli
