@@ -33,3 +33,4 @@ train:
   ckpt_every: 250
   decoder_loss: true
   prefetch: true              # synthesise batch n+1 in a thread while batch n trains
+  channels_last: true         # NHWC activations (2x faster mini steps on CPU)
