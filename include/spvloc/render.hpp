@@ -7,4 +7,6 @@
 #include <spvloc/render/photo.hpp>
 #include <spvloc/render/raycaster.hpp>
 #include <spvloc/render/scene_renderer.hpp>
+#include <spvloc/render/training_sample.hpp>
 #include <spvloc/render/viewport.hpp>
+#include <spvloc/render/visualize.hpp>

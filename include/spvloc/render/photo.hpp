@@ -69,18 +69,45 @@ inline float fbm(float x, float y, std::uint64_t seed) noexcept {
     return 0.65f * value_noise(x, y, seed) + 0.35f * value_noise(2.1f * x, 2.1f * y, seed + 7);
 }
 
-/// Albedo (sRGB-ish, [0, 1]) of a material at surface coordinates (s, t) in metres.
-inline Eigen::Vector3f material_albedo(const scene::Material& m, float s, float t,
-                                       std::uint64_t seed) {
-    const float scale = std::max(0.02f, m.pattern_scale_m);
-    const Eigen::Vector3f& a = m.albedo;
-    const Eigen::Vector3f& b = m.albedo_secondary;
-    const auto kind = m.kind;
-    if (kind == "wallpaper") {
+/// Procedural pattern of a material (scene::Material::kind, resolved once).
+enum class Pattern : std::uint8_t { paint, wallpaper, plaster, wood, tile, carpet, stone };
+
+/// A material ready for shading: pattern, two colours, period.
+struct Texture {
+    Pattern pattern = Pattern::paint;
+    Eigen::Vector3f a = Eigen::Vector3f::Constant(0.8f);
+    Eigen::Vector3f b = Eigen::Vector3f::Constant(0.7f);
+    float scale = 0.2f;
+};
+
+/// The texture of a sidecar material; unknown kinds shade as paint.
+inline Texture texture_of(const scene::Material& m) {
+    static const std::array<std::pair<const char*, Pattern>, 7> kinds{
+        {{"paint", Pattern::paint},
+         {"wallpaper", Pattern::wallpaper},
+         {"plaster", Pattern::plaster},
+         {"wood", Pattern::wood},
+         {"tile", Pattern::tile},
+         {"carpet", Pattern::carpet},
+         {"stone", Pattern::stone}}};
+    Texture t{Pattern::paint, m.albedo, m.albedo_secondary, std::max(0.02f, m.pattern_scale_m)};
+    for (const auto& [name, pattern] : kinds)
+        if (m.kind == name)
+            t.pattern = pattern;
+    return t;
+}
+
+/// Albedo (display-referred, [0, 1]) of a texture at surface coordinates (s, t) in metres.
+inline Eigen::Vector3f material_albedo(const Texture& m, float s, float t, std::uint64_t seed) {
+    const float scale = m.scale;
+    const Eigen::Vector3f& a = m.a;
+    const Eigen::Vector3f& b = m.b;
+    const Pattern kind = m.pattern;
+    if (kind == Pattern::wallpaper) {
         const float f = s / scale - std::floor(s / scale);
         return (f < 0.5f ? a : b) * (0.97f + 0.06f * value_noise(s * 20, t * 20, seed));
     }
-    if (kind == "wood") {
+    if (kind == Pattern::wood) {
         // Planks of width `scale` along s, staggered board ends every ~1.2 m.
         const float row = std::floor(t / scale);
         const float along = s + 0.37f * row;
@@ -92,7 +119,7 @@ inline Eigen::Vector3f material_albedo(const scene::Material& m, float s, float 
         const float gap = (fr < 0.03f || fa < 0.004f) ? 0.6f : 1.0f;
         return (a + (b - a) * tint) * (0.85f + 0.3f * grain) * gap;
     }
-    if (kind == "tile") {
+    if (kind == Pattern::tile) {
         const float fs = s / scale - std::floor(s / scale), ft = t / scale - std::floor(t / scale);
         const float grout = 0.006f / scale;
         if (fs < grout || ft < grout)
@@ -101,14 +128,14 @@ inline Eigen::Vector3f material_albedo(const scene::Material& m, float s, float 
                                   std::uint64_t(std::int64_t(std::floor(t / scale))));
         return a * (0.94f + 0.1f * tint);
     }
-    if (kind == "carpet")
+    if (kind == Pattern::carpet)
         return a * (0.8f + 0.35f * value_noise(s * 70, t * 70, seed)) *
                (0.92f + 0.12f * value_noise(s * 3, t * 3, seed + 1));
-    if (kind == "stone") {
+    if (kind == Pattern::stone) {
         const float f = fbm(s / scale, t / scale, seed);
         return a + (b - a) * f;
     }
-    if (kind == "plaster")
+    if (kind == Pattern::plaster)
         return a * (0.9f + 0.16f * fbm(s * 4, t * 4, seed));
     return a * (0.97f + 0.05f * fbm(s * 2, t * 2, seed)); // paint
 }
@@ -131,18 +158,17 @@ inline Eigen::Vector3f exterior_radiance(const Eigen::Vector3f& d, std::uint64_t
            4.0f;
 }
 
-/// Linear-light camera output to 8-bit sRGB (Reinhard-style shoulder, sRGB gamma).
-inline std::uint8_t encode_srgb(float linear) noexcept {
+/// Linear-light camera output to 8 bits: a soft shoulder, then gamma 2 (a cheap stand-in for
+/// the sRGB curve, which costs a pow per channel).
+inline std::uint8_t encode_display(float linear) noexcept {
     const float x = std::max(0.0f, linear);
     const float mapped = x / (1.0f + 0.25f * x) * 1.25f; // ≈ identity near 0, soft shoulder
-    const float c =
-        mapped <= 0.0031308f ? 12.92f * mapped : 1.055f * std::pow(mapped, 1.0f / 2.4f) - 0.055f;
-    return std::uint8_t(std::clamp(c * 255.0f + 0.5f, 0.0f, 255.0f));
+    return std::uint8_t(std::clamp(std::sqrt(mapped) * 255.0f + 0.5f, 0.0f, 255.0f));
 }
 
-inline Eigen::Vector3f srgb_to_linear(const Eigen::Vector3f& c) {
-    return c.unaryExpr(
-        [](float v) { return v <= 0.04045f ? v / 12.92f : std::pow((v + 0.055f) / 1.055f, 2.4f); });
+/// Display-referred albedo to linear light, gamma 2 (the inverse of encode_display's curve).
+inline Eigen::Vector3f display_to_linear(const Eigen::Vector3f& c) {
+    return c.cwiseProduct(c);
 }
 
 } // namespace detail
@@ -169,8 +195,25 @@ class PhotoRenderer {
         std::vector<std::array<std::uint32_t, 3>> empty_tris(
             mesh.triangles.begin(), mesh.triangles.begin() + std::ptrdiff_t(base_triangles_));
         empty_ = std::make_unique<Bvh>(mesh.positions, empty_tris);
+        // Shadow and AO rays start and end inside one room: per-room occluder BVHs (the room's
+        // triangles, with or without its furniture) keep them short.
+        std::vector<std::vector<std::array<std::uint32_t, 3>>> with(scene.rooms.size()),
+            without(scene.rooms.size());
+        for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
+            const int r = mesh.room[t];
+            if (r < 0)
+                continue;
+            with[std::size_t(r)].push_back(mesh.triangles[t]);
+            if (t < base_triangles_)
+                without[std::size_t(r)].push_back(mesh.triangles[t]);
+        }
+        for (std::size_t r = 0; r < scene.rooms.size(); ++r) {
+            room_occluders_furnished_.emplace_back(mesh.positions, with[r]);
+            room_occluders_empty_.emplace_back(mesh.positions, without[r]);
+        }
         prepare_lights();
         prepare_holes();
+        prepare_textures();
     }
 
     /// RGB equirectangular panorama (width×height, world-axis aligned) from a position inside
@@ -205,7 +248,7 @@ class PhotoRenderer {
         parallel_for(0, height, [&](std::int64_t r) {
             for (int c = 0; c < width; ++c) {
                 const std::size_t i = std::size_t(r) * std::size_t(width) + std::size_t(c);
-                const Eigen::Vector3f rad = shade(bvh, origin, directions[i], hits[i], i, options);
+                const Eigen::Vector3f rad = shade(origin, directions[i], hits[i], i, options);
                 write_pixel(img, i, rad, cam, options.seed);
             }
         });
@@ -369,48 +412,88 @@ class PhotoRenderer {
 
     static void write_pixel(geometry::ImageU8& img, std::size_t i, const Eigen::Vector3f& rad,
                             const Camera& cam, std::uint64_t seed) {
+        // Gaussian-ish noise: per channel the sum of two 10-bit uniforms from one 64-bit hash
+        // (triangular distribution, σ-scaled).
+        const std::uint64_t bits = detail::mix64(seed ^ detail::mix64(i + 0x5bd1e995u));
         for (int ch = 0; ch < 3; ++ch) {
-            // Gaussian-ish noise from the sum of two uniforms (triangular, σ-scaled).
-            const float u = detail::hash01(seed, i, std::uint64_t(ch) + 100) +
-                            detail::hash01(seed, i, std::uint64_t(ch) + 200) - 1.0f;
+            const auto u10 = [&](int k) { return float((bits >> (10 * k)) & 1023u) / 1024.0f; };
+            const float u = u10(2 * ch) + u10(2 * ch + 1) - 1.0f;
             const float v = rad[ch] * cam.gain[ch];
-            const std::uint8_t enc = detail::encode_srgb(v);
+            const std::uint8_t enc = detail::encode_display(v);
             img.pixels[3 * i + std::size_t(ch)] = std::uint8_t(
                 std::clamp(float(enc) + 255.0f * cam.noise_sigma * 2.45f * u, 0.0f, 255.0f));
         }
     }
 
-    /// Material of a triangle: the room's wall/floor/ceiling, the home's door, or a furniture
-    /// colour; surface coordinates (s, t) for its pattern.
+    /// The texture of every triangle: the room's wall/floor/ceiling material from the
+    /// appearance sidecar, the home's door material, or a furniture colour.
+    void prepare_textures() {
+        const scene::Appearance& app = scene_->appearance;
+        static const std::array<Eigen::Vector3f, 6> palette{
+            Eigen::Vector3f(0.45f, 0.3f, 0.2f),   Eigen::Vector3f(0.62f, 0.6f, 0.56f),
+            Eigen::Vector3f(0.25f, 0.28f, 0.35f), Eigen::Vector3f(0.7f, 0.62f, 0.5f),
+            Eigen::Vector3f(0.35f, 0.42f, 0.3f),  Eigen::Vector3f(0.15f, 0.14f, 0.14f)};
+        std::vector<scene::RoomAppearance> rooms;
+        for (const auto& r : scene_->rooms)
+            rooms.push_back(app.for_room(r.id));
+        const scene::RoomAppearance fallback = app.for_room(-1);
+        tex_.resize(surface_.size());
+        tex_seed_.resize(surface_.size());
+        for (std::size_t t = 0; t < surface_.size(); ++t) {
+            const int room = room_of_triangle_[t];
+            const scene::RoomAppearance& ra = room >= 0 ? rooms[std::size_t(room)] : fallback;
+            tex_seed_[t] = std::uint64_t(room + 17) * 131u + std::uint64_t(surface_[t]);
+            switch (surface_[t]) {
+            case Surface::floor:
+                tex_[t] = detail::texture_of(ra.floor);
+                break;
+            case Surface::ceiling:
+                tex_[t] = detail::texture_of(ra.ceiling);
+                break;
+            case Surface::door:
+                tex_[t] = detail::texture_of(app.door);
+                break;
+            case Surface::window:
+                tex_[t] = detail::texture_of(app.window);
+                break;
+            case Surface::wall:
+                tex_[t] = detail::texture_of(ra.wall);
+                break;
+            case Surface::furniture: {
+                const int f = furniture_[t - base_triangles_];
+                const Eigen::Vector3f c =
+                    palette[std::size_t(detail::hash01(std::uint64_t(f), 77) * 6) % 6];
+                tex_[t] = {detail::Pattern::plaster, c, c, 0.2f};
+                tex_seed_[t] = std::uint64_t(f) * 7919u;
+                break;
+            }
+            }
+        }
+    }
+
+    /// Albedo of triangle `tri` at p: its texture in surface coordinates (walls and doors:
+    /// along the wall and z; floors, ceilings: x, y; furniture: the two axes across n).
     Eigen::Vector3f albedo(std::uint32_t tri, const Eigen::Vector3f& p,
                            const Eigen::Vector3f& n) const {
         const Surface surf = surface_[tri];
-        const scene::Appearance& app = scene_->appearance;
-        const int room = room_of_triangle_[tri];
-        const int room_id = room >= 0 ? scene_->rooms[std::size_t(room)].id : -1;
-        const std::uint64_t seed = std::uint64_t(room_id + 17) * 131u;
+        const detail::Texture& tex = tex_[tri];
+        const std::uint64_t seed = tex_seed_[tri];
+        if (surf == Surface::floor || surf == Surface::ceiling)
+            return detail::material_albedo(tex, p.x(), p.y(), seed);
         if (surf == Surface::furniture) {
-            const int f = furniture_[tri - base_triangles_];
-            const float h = detail::hash01(std::uint64_t(f), 77);
-            static const std::array<Eigen::Vector3f, 6> palette{
-                Eigen::Vector3f(0.45f, 0.3f, 0.2f),   Eigen::Vector3f(0.62f, 0.6f, 0.56f),
-                Eigen::Vector3f(0.25f, 0.28f, 0.35f), Eigen::Vector3f(0.7f, 0.62f, 0.5f),
-                Eigen::Vector3f(0.35f, 0.42f, 0.3f),  Eigen::Vector3f(0.15f, 0.14f, 0.14f)};
-            const Eigen::Vector3f base = palette[std::size_t(h * 6) % 6];
             const float s = std::abs(n.x()) > 0.5f ? p.y() : p.x();
             const float t = std::abs(n.z()) > 0.5f ? p.y() : p.z();
-            return base * (0.85f + 0.3f * detail::value_noise(s * 30, t * 30, std::uint64_t(f)));
+            return detail::material_albedo(tex, s * 4, t * 4, seed);
         }
-        const scene::RoomAppearance ra = app.for_room(room_id);
-        if (surf == Surface::floor)
-            return detail::material_albedo(ra.floor, p.x(), p.y(), seed);
-        if (surf == Surface::ceiling)
-            return detail::material_albedo(ra.ceiling, p.x(), p.y(), seed + 1);
-        const Eigen::Vector3d axis = wall_axis(n.cast<double>());
-        const float s = float(axis.dot(p.cast<double>()));
+        const float s = wall_coordinate(n, p);
         if (surf == Surface::door)
-            return detail::material_albedo(app.door, p.z(), s, seed + 2);
-        return detail::material_albedo(ra.wall, s, p.z(), seed + 3);
+            return detail::material_albedo(tex, p.z(), s, seed);
+        return detail::material_albedo(tex, s, p.z(), seed);
+    }
+
+    /// Horizontal coordinate along a wall with normal n (metres).
+    static float wall_coordinate(const Eigen::Vector3f& n, const Eigen::Vector3f& p) {
+        return float(wall_axis(n.cast<double>()).dot(p.cast<double>()));
     }
 
     /// Distance (metres, in the wall plane) from p to the nearest door/window rectangle of the
@@ -440,8 +523,8 @@ class PhotoRenderer {
     }
 
     /// Linear radiance arriving along one camera ray.
-    Eigen::Vector3f shade(const Bvh& bvh, const Eigen::Vector3f& origin, const Eigen::Vector3f& dir,
-                          const Hit& hit, std::size_t pixel, const PhotoOptions& o) const {
+    Eigen::Vector3f shade(const Eigen::Vector3f& origin, const Eigen::Vector3f& dir, const Hit& hit,
+                          std::size_t pixel, const PhotoOptions& o) const {
         if (!hit.valid())
             return detail::exterior_radiance(dir, 5);
         const std::uint32_t tri = hit.triangle;
@@ -493,7 +576,11 @@ class PhotoRenderer {
             for (const PointLight& l : lamps_[std::size_t(room)])
                 if ((p.head<2>() - l.position.head<2>()).norm() < 0.18f)
                     return Eigen::Vector3f(6.0f, 5.6f, 5.0f) * l.power;
-        const Eigen::Vector3f lin = detail::srgb_to_linear(alb);
+        const Eigen::Vector3f lin = detail::display_to_linear(alb);
+        if (room < 0) // outside every room (e.g. a door seen from outside): ambient only
+            return lin * 0.2f;
+        const Bvh& bvh = o.furnished ? room_occluders_furnished_[std::size_t(room)]
+                                     : room_occluders_empty_[std::size_t(room)];
         const Eigen::Vector3f p_off = p + 2e-3f * n;
         Eigen::Vector3f light = Eigen::Vector3f::Zero();
         const std::uint64_t seed = o.seed * 0x9e37u + 1;
@@ -512,12 +599,21 @@ class PhotoRenderer {
                                           std::sqrt(std::max(0.0f, 1 - u1)) * n;
                 blocked += bvh.occluded({p_off, d, 0.0f, o.ao_radius_m});
             }
-            ao = 1.0f - 0.8f * float(blocked) / float(o.ao_rays);
+            ao = 1.0f - 0.45f * float(blocked) / float(o.ao_rays);
         }
         light += Eigen::Vector3f(0.2f, 0.2f, 0.21f) * ao;
-        if (room >= 0) {
-            for (const PointLight& l : lamps_[std::size_t(room)]) {
-                // Soft shadows: jitter the lamp over a 0.3 m disc per pixel.
+        // One lamp and one window per pixel, picked at random and weighted by their count: two
+        // shadow rays per pixel however many lights a room has.
+        const auto pick = [&](std::size_t count, std::uint64_t salt) {
+            return std::min(count - 1,
+                            std::size_t(detail::hash01(seed, pixel, salt) * float(count)));
+        };
+        if (room >= 0 && !lamps_[std::size_t(room)].empty()) {
+            const auto& lamps = lamps_[std::size_t(room)];
+            const float weight = float(lamps.size());
+            const PointLight& l = lamps[pick(lamps.size(), 30)];
+            {
+                // Soft shadows: jitter the lamp over a 0.3 m square per pixel.
                 const float j1 = detail::hash01(seed, pixel, 31) - 0.5f;
                 const float j2 = detail::hash01(seed, pixel, 32) - 0.5f;
                 const Eigen::Vector3f lp = l.position + Eigen::Vector3f(0.3f * j1, 0.3f * j2, 0);
@@ -525,13 +621,15 @@ class PhotoRenderer {
                 const float dist = to.norm();
                 to /= dist;
                 const float cosine = n.dot(to);
-                if (cosine <= 0)
-                    continue;
-                if (bvh.occluded({p_off, to, 0.0f, dist - 0.05f}))
-                    continue;
-                light += l.color * (1.6f * l.power * cosine / (0.6f + dist * dist));
+                if (cosine > 0 && !bvh.occluded({p_off, to, 0.0f, dist - 0.05f}))
+                    light += l.color * (weight * 1.6f * l.power * cosine / (0.6f + dist * dist));
             }
-            for (const WindowLight& w : windows_[std::size_t(room)]) {
+        }
+        if (room >= 0 && !windows_[std::size_t(room)].empty()) {
+            const auto& windows = windows_[std::size_t(room)];
+            const float weight = float(windows.size());
+            const WindowLight& w = windows[pick(windows.size(), 40)];
+            {
                 const float u1 = detail::hash01(seed, pixel, 41);
                 const float u2 = detail::hash01(seed, pixel, 42);
                 const Eigen::Vector3f lp = w.corner + u1 * w.edge_s + u2 * w.edge_t;
@@ -539,14 +637,11 @@ class PhotoRenderer {
                 const float dist = to.norm();
                 to /= dist;
                 const float cosine = n.dot(to), emit = -w.normal.dot(to);
-                if (cosine <= 0 || emit <= 0)
-                    continue;
                 // The window itself is in the mesh: stop just before it.
-                if (bvh.occluded({p_off, to, 0.0f, dist - 0.05f}))
-                    continue;
                 const float area = w.edge_s.norm() * w.edge_t.norm();
-                light += Eigen::Vector3f(1.0f, 1.0f, 1.05f) *
-                         (1.5f * area * cosine * emit / (0.3f + dist * dist));
+                if (cosine > 0 && emit > 0 && !bvh.occluded({p_off, to, 0.0f, dist - 0.05f}))
+                    light += Eigen::Vector3f(1.0f, 1.0f, 1.05f) *
+                             (weight * 1.5f * area * cosine * emit / (0.3f + dist * dist));
             }
         }
         return lin.cwiseProduct(light);
@@ -564,6 +659,9 @@ class PhotoRenderer {
     std::vector<std::vector<WindowLight>> windows_;
     std::vector<float> floor_z_, ceiling_z_;
     std::vector<std::vector<HoleRect>> holes_;
+    std::vector<Bvh> room_occluders_furnished_, room_occluders_empty_;
+    std::vector<detail::Texture> tex_;
+    std::vector<std::uint64_t> tex_seed_;
 };
 
 } // namespace spvloc::render

@@ -1,0 +1,73 @@
+// SPDX-License-Identifier: Apache-2.0
+/// @file Photo-like RGB renders: determinism, bright windows, furniture, camera variation.
+#include <doctest/doctest.h>
+
+#include <spvloc/geometry/query_rotation.hpp>
+#include <spvloc/render/photo.hpp>
+
+#include "render/two_rooms.hpp"
+
+namespace {
+
+/// Mean of the three channels at a panorama direction.
+float brightness(const spvloc::geometry::ImageU8& img, const Eigen::Vector3d& d) {
+    const Eigen::Vector2d px = spvloc::geometry::equirect_pixel(d, img.width, img.height);
+    const int c = (int(std::lround(px.x())) + img.width) % img.width;
+    const int r = std::clamp(int(std::lround(px.y())), 0, img.height - 1);
+    return (float(img.at(c, r, 0)) + float(img.at(c, r, 1)) + float(img.at(c, r, 2))) / 3.0f;
+}
+
+} // namespace
+
+TEST_CASE("photo panorama: deterministic per seed, bright window, furniture occludes") {
+    auto scene = spvloc::test::two_rooms();
+    spvloc::scene::ObjectBox box; // a 0.6 m cube in front of the wall x = 0
+    box.id = 0;
+    box.category = "cabinet";
+    box.centroid_m = {0.6, 1.5, 0.4};
+    box.half_size_m = {0.3, 0.3, 0.4};
+    scene.objects.push_back(box);
+    const spvloc::render::PhotoRenderer renderer(scene);
+    const Eigen::Vector3d cam(2, 1.5, 1.3);
+    spvloc::render::PhotoOptions o;
+    o.seed = 3;
+    const auto a = renderer.panorama(cam, 128, 64, o);
+    const auto b = renderer.panorama(cam, 128, 64, o);
+    REQUIRE(a.pixels.size() == 128u * 64u * 3u);
+    CHECK(a.pixels == b.pixels);
+    o.seed = 4;
+    const auto c = renderer.panorama(cam, 128, 64, o);
+    CHECK(a.pixels != c.pixels);
+
+    // The window glass shows the bright exterior; walls are darker.
+    CHECK(brightness(a, Eigen::Vector3d(1, 0, 1.6) - cam) >
+          brightness(a, Eigen::Vector3d(3, 0, 1.3) - cam) + 20);
+
+    // Towards the box: furnished and empty renders differ there, not on the opposite wall.
+    o.seed = 3;
+    o.noise_sigma_max = 0.0f;
+    const auto full = renderer.panorama(cam, 128, 64, o);
+    o.furnished = false;
+    const auto empty = renderer.panorama(cam, 128, 64, o);
+    const Eigen::Vector3d to_box = Eigen::Vector3d(0.6, 1.5, 0.3) - cam;
+    CHECK(std::abs(brightness(full, to_box) - brightness(empty, to_box)) > 3);
+
+    CHECK_THROWS_AS((void)renderer.panorama({-1, 1, 1}), spvloc::config_error);
+}
+
+TEST_CASE("photo perspective view matches the panorama's content") {
+    const auto scene = spvloc::test::two_rooms();
+    const spvloc::render::PhotoRenderer renderer(scene);
+    // Looking at the window (yaw −146°: from (2, 1.5) towards (1, 0)).
+    const double yaw = std::atan2(1.0 - 2.0, 0.0 - 1.5);
+    const auto pose = spvloc::geometry::query_pose({2, 1.5, 1.5}, {yaw, 0, 0});
+    const auto cam = spvloc::geometry::PinholeCamera::from_fov(spvloc::deg_to_rad(40), 32, 32);
+    const auto img = renderer.perspective(pose, cam);
+    REQUIRE(img.width == 32);
+    float centre = 0, corner = 0;
+    for (int ch = 0; ch < 3; ++ch) {
+        centre += img.at(16, 12, ch);
+        corner += img.at(0, 31, ch);
+    }
+    CHECK(centre > corner);
+}
