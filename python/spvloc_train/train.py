@@ -198,6 +198,20 @@ def better(a: dict, b: dict | None) -> bool:
     return a["median_t_all_m"] < b["median_t_all_m"]
 
 
+def cached_validation_set(path: str, dcfg: data_mod.DataConfig, query_size: int, seed: int):
+    """The validation set, from `path` when it was built for the same settings (it is
+    deterministic, and rendering its grids takes a while), else built and saved there."""
+    key = json.dumps([dataclasses.asdict(dcfg), query_size, seed], sort_keys=True)
+    if os.path.exists(path):
+        cached = torch.load(path, map_location="cpu")
+        if cached.get("key") == key:
+            return [data_mod.ValHome(**h) for h in cached["homes"]]
+    homes = data_mod.validation_set(dcfg, query_size, seed)
+    torch.save({"key": key, "homes": [dataclasses.asdict(h) for h in homes]}, path + ".tmp")
+    os.replace(path + ".tmp", path)
+    return homes
+
+
 # --------------------------------------------------------------------------------------------
 # Logging, checkpoints
 
@@ -304,7 +318,8 @@ def train(cfg: dict, out: str, resume: bool = False) -> dict:
     batches = data_mod.OnlineBatches(dcfg, query_size, int(tc["batch_size"]), int(cfg["seed"]),
                                      augment=bool(tc["augment"]))
     t_val = time.time()
-    val_homes = data_mod.validation_set(dcfg, query_size, int(cfg["seed"]))
+    val_homes = cached_validation_set(os.path.join(out, "val_set.pt"), dcfg, query_size,
+                                      int(cfg["seed"]))
     log.line(f"validation set: {len(val_homes)} homes, "
              f"{sum(h.query.shape[0] for h in val_homes)} queries, "
              f"{sum(len(h.grid_m) for h in val_homes)} grid panoramas "
@@ -326,8 +341,12 @@ def train(cfg: dict, out: str, resume: bool = False) -> dict:
         terms = batch_losses(model, criterion, b, out_b, bool(tc["decoder_loss"]))
         total = criterion(terms)
         opt.zero_grad(set_to_none=True)
-        total.backward()
-        opt.step()
+        if torch.isfinite(total):
+            total.backward()
+            opt.step()
+        else:  # keep the run alive: skip the update, keep the step count and schedule
+            log.line(f"step {step + 1}: non-finite loss "
+                     f"{ {k: float(v) for k, v in terms.items()} }, update skipped")
         sched.step()
         step += 1
         t2 = time.time()

@@ -59,6 +59,7 @@ def test_train_resume_export(tmp_path):
     cfg = tiny_config(tmp_path, steps=2)
     best = train_mod.train(cfg, out)
     assert os.path.exists(os.path.join(out, "last.pt"))
+    assert os.path.exists(os.path.join(out, "val_set.pt"))  # reused by the resume below
     assert set(best) >= {"recall_1m", "median_t_all_m", "step"}
     # Resume to a longer run: continues at step 2, the schedule and optimiser state restored.
     cfg["train"]["steps"] = 3
