@@ -44,7 +44,7 @@ class BatchNorm2d {
         if (out.empty())
             return;
         const int c = out.shape.c;
-        parallel_for(0, std::int64_t(out.shape.n) * c, [&](std::int64_t i) {
+        for_planes(std::int64_t(out.shape.n) * c, out.shape.plane(), [&](std::int64_t i) {
             const int n = int(i / c), ch = int(i % c);
             const float* s = in.plane(n, ch);
             float* d = out.plane(n, ch);
@@ -235,7 +235,7 @@ class SqueezeExcitation {
         global_average_pool(x, pooled);
         fc1_.forward(pooled, hidden, n, Activation::silu);
         fc2_.forward(hidden, gate, n, Activation::sigmoid);
-        parallel_for(0, std::int64_t(n) * c, [&](std::int64_t i) {
+        for_planes(std::int64_t(n) * c, x.shape.plane(), [&](std::int64_t i) {
             float* p = x.plane(int(i / c), int(i % c));
             const float g = gate[i];
             for (std::int64_t k = 0; k < x.shape.plane(); ++k)

@@ -55,7 +55,7 @@ inline void depthwise_conv2d(View4<const float> in, View4<float> out, const floa
     const int c = in.shape.c, ih = in.shape.h, iw = in.shape.w;
     const int oh = out.shape.h, ow = out.shape.w;
     SPVLOC_ASSERT(out.shape.c == c && out.shape.n == in.shape.n);
-    parallel_for(0, std::int64_t(in.shape.n) * c, [&](std::int64_t idx) {
+    for_planes(std::int64_t(in.shape.n) * c, in.shape.plane(), [&](std::int64_t idx) {
         const int n = int(idx / c), ch = int(idx % c);
         const float* src = in.plane(n, ch);
         float* dst = out.plane(n, ch);
@@ -95,7 +95,7 @@ inline void im2col(View4<const float> in, const Conv2dSpec& s, int c0, int cg, i
                    int y0, int y1, int ow, float* col, std::int64_t ld) noexcept {
     const int k = s.kernel, ih = in.shape.h, iw = in.shape.w;
     const std::int64_t cols_per_sample = std::int64_t(y1 - y0) * ow;
-    parallel_for(0, std::int64_t(cg) * k * k, [&](std::int64_t r) {
+    for_planes(std::int64_t(cg) * k * k, nb * cols_per_sample, [&](std::int64_t r) {
         const int cc = int(r / (k * k)), i = int(r / k % k), j = int(r % k);
         float* dst_row = col + r * ld;
         for (int b = 0; b < nb; ++b) {
@@ -109,10 +109,17 @@ inline void im2col(View4<const float> in, const Conv2dSpec& s, int c0, int cg, i
                     continue;
                 }
                 const float* row = src + std::int64_t(sy) * iw;
-                for (int x = 0; x < ow; ++x) {
-                    const int sx = x * s.stride - s.padding + j;
-                    d[x] = (sx >= 0 && sx < iw) ? row[sx] : 0.f;
-                }
+                // Valid columns x0 <= x < x1 read row[x·stride − padding + j]; the rest is padding.
+                const int x0 = std::min(ow, std::max(0, (s.padding - j + s.stride - 1) / s.stride));
+                const int last = iw - 1 + s.padding - j;
+                const int x1 = last < 0 ? 0 : std::max(x0, std::min(ow, last / s.stride + 1));
+                std::fill(d, d + x0, 0.f);
+                if (s.stride == 1)
+                    std::copy(row + x0 - s.padding + j, row + x1 - s.padding + j, d + x0);
+                else
+                    for (int x = x0; x < x1; ++x)
+                        d[x] = row[x * s.stride - s.padding + j];
+                std::fill(d + x1, d + ow, 0.f);
             }
         }
     });
@@ -188,7 +195,7 @@ inline void conv2d(View4<const float> in, View4<float> out, const float* weight,
                     continue;
                 }
                 tensor::gemm(cout_g, int(cols), int(kdim), wg, kdim, col, cols, tmp, cols);
-                parallel_for(0, std::int64_t(nb) * cout_g, [&](std::int64_t i) {
+                for_planes(std::int64_t(nb) * cout_g, ohw, [&](std::int64_t i) {
                     const int b = int(i / cout_g), oc = int(i % cout_g);
                     std::copy_n(tmp + oc * cols + b * ohw, ohw, out.plane(n0 + b, g * cout_g + oc));
                 });

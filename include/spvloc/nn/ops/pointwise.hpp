@@ -3,6 +3,7 @@
 /// convolutions fuse into their output pass.
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 
@@ -51,6 +52,19 @@ struct Epilogue {
     const float* shift = nullptr;
     Residual residual_order = Residual::before_act;
 };
+
+/// Calls fn(i) for the `count` planes of `plane_size` elements each; in parallel only when
+/// the total is big enough to pay for an OpenMP region, in chunks of at least ~16K elements.
+template <class Fn> void for_planes(std::int64_t count, std::int64_t plane_size, Fn&& fn) {
+    constexpr std::int64_t min_parallel = std::int64_t(1) << 15, min_chunk = std::int64_t(1) << 14;
+    if (count * plane_size < min_parallel || count == 1) {
+        for (std::int64_t i = 0; i < count; ++i)
+            fn(i);
+        return;
+    }
+    parallel_for(0, count, fn,
+                 std::max<std::int64_t>(1, min_chunk / std::max<std::int64_t>(plane_size, 1)));
+}
 
 namespace detail {
 template <Activation A>
@@ -106,7 +120,7 @@ inline void apply_epilogue(View4<float> x, const Epilogue& e) noexcept {
     if (x.empty())
         return;
     const int c = x.shape.c;
-    parallel_for(0, std::int64_t(x.shape.n) * c, [&](std::int64_t i) {
+    for_planes(std::int64_t(x.shape.n) * c, x.shape.plane(), [&](std::int64_t i) {
         const int n = int(i / c), ch = int(i % c);
         const float* res = e.residual.empty() ? nullptr : e.residual.plane(n, ch);
         apply_epilogue(x.plane(n, ch), x.shape.plane(), ch, e, res);
@@ -119,7 +133,7 @@ inline void pointwise(View4<const float> in, View4<float> out, const Epilogue& e
         return;
     SPVLOC_ASSERT(in.shape == out.shape);
     const int c = out.shape.c;
-    parallel_for(0, std::int64_t(out.shape.n) * c, [&](std::int64_t i) {
+    for_planes(std::int64_t(out.shape.n) * c, out.shape.plane(), [&](std::int64_t i) {
         const int n = int(i / c), ch = int(i % c);
         const float* src = in.plane(n, ch);
         float* dst = out.plane(n, ch);
@@ -141,7 +155,7 @@ inline void broadcast_channels(View4<const float> in, const float* vec, Broadcas
         return;
     SPVLOC_ASSERT(in.shape == out.shape);
     const int c = out.shape.c;
-    parallel_for(0, std::int64_t(out.shape.n) * c, [&](std::int64_t i) {
+    for_planes(std::int64_t(out.shape.n) * c, out.shape.plane(), [&](std::int64_t i) {
         const int n = int(i / c), ch = int(i % c);
         const float* src = in.plane(n, ch);
         float* dst = out.plane(n, ch);
@@ -161,7 +175,7 @@ inline void add(View4<const float> a, View4<const float> b, View4<float> out) no
         return;
     SPVLOC_ASSERT(a.shape == out.shape && b.shape == out.shape);
     const int c = out.shape.c;
-    parallel_for(0, std::int64_t(out.shape.n) * c, [&](std::int64_t i) {
+    for_planes(std::int64_t(out.shape.n) * c, out.shape.plane(), [&](std::int64_t i) {
         const int n = int(i / c), ch = int(i % c);
         const float* pa = a.plane(n, ch);
         const float* pb = b.plane(n, ch);
@@ -177,7 +191,7 @@ inline void copy(View4<const float> in, View4<float> out) noexcept {
         return;
     SPVLOC_ASSERT(in.shape == out.shape);
     const int c = out.shape.c;
-    parallel_for(0, std::int64_t(out.shape.n) * c, [&](std::int64_t i) {
+    for_planes(std::int64_t(out.shape.n) * c, out.shape.plane(), [&](std::int64_t i) {
         const int n = int(i / c), ch = int(i % c);
         const float* src = in.plane(n, ch);
         float* dst = out.plane(n, ch);

@@ -38,7 +38,7 @@ inline void pool2d(tensor::View4<const float> in, tensor::View4<float> out, cons
     const int ih = in.shape.h, iw = in.shape.w, oh = out.shape.h, ow = out.shape.w;
     const int c = in.shape.c;
     const float inv_area = 1.f / float(s.kernel * s.kernel);
-    parallel_for(0, std::int64_t(in.shape.n) * c, [&](std::int64_t idx) {
+    for_planes(std::int64_t(in.shape.n) * c, in.shape.plane(), [&](std::int64_t idx) {
         const int n = int(idx / c), ch = int(idx % c);
         const float* src = in.plane(n, ch);
         float* dst = out.plane(n, ch);

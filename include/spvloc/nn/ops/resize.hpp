@@ -41,7 +41,7 @@ inline void resize_bilinear(tensor::View4<const float> in, tensor::View4<float> 
     const float sh = scale_h > 0 ? scale_h : float(ih) / float(oh);
     const float sw = scale_w > 0 ? scale_w : float(iw) / float(ow);
     const int c = in.shape.c;
-    parallel_for(0, std::int64_t(in.shape.n) * c, [&](std::int64_t idx) {
+    for_planes(std::int64_t(in.shape.n) * c, in.shape.plane(), [&](std::int64_t idx) {
         const int n = int(idx / c), ch = int(idx % c);
         const float* src = in.plane(n, ch);
         float* dst = out.plane(n, ch);
@@ -69,7 +69,7 @@ inline void resize_nearest(tensor::View4<const float> in, tensor::View4<float> o
     const float sh = scale_h > 0 ? scale_h : float(ih) / float(oh);
     const float sw = scale_w > 0 ? scale_w : float(iw) / float(ow);
     const int c = in.shape.c;
-    parallel_for(0, std::int64_t(in.shape.n) * c, [&](std::int64_t idx) {
+    for_planes(std::int64_t(in.shape.n) * c, in.shape.plane(), [&](std::int64_t idx) {
         const int n = int(idx / c), ch = int(idx % c);
         const float* src = in.plane(n, ch);
         float* dst = out.plane(n, ch);

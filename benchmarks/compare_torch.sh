@@ -1,0 +1,35 @@
+#!/bin/bash
+# Our CNN runtime against PyTorch (eager and frozen TorchScript) on the same weights and inputs,
+# 2 threads, side by side: query encoder, one panorama, one (query, pano) pair, 40 cached pairs,
+# pose branch on 3, for the mini and paper configurations. Weights and inputs come from the
+# python model (python/tools/make_parity.py). Builds in build-bench-nn (or $BUILD_DIR).
+# The last line is `ratio: X.XX` = our total ms / frozen TorchScript total ms for one paper query
+# against 40 cached panorama features (+ pose on the top 3).
+set -euo pipefail
+root="$(cd "$(dirname "$0")/.." && pwd)"
+build="${BUILD_DIR:-$root/build-bench-nn}"
+threads="${THREADS:-2}"
+panos="${PANOS:-40}"
+reps="${REPS:-5}"
+configs="${CONFIGS:-mini paper}"
+cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=Release -DSPVLOC_BUILD_BENCHMARKS=ON \
+  -DSPVLOC_BUILD_TESTS=OFF -DSPVLOC_BUILD_TOOLS=OFF -DSPVLOC_BUILD_EXAMPLES=OFF \
+  -DSPVLOC_INSTALL=OFF >/dev/null
+cmake --build "$build" -j2 --target spvloc_bench_nn >/dev/null
+data="$build/parity"
+mkdir -p "$data"
+unset OPENBLAS_CORETYPE  # let OpenBLAS pick its AVX-512 kernels (machine-baselines.md section 2)
+ratio_file="$(mktemp)"
+for config in $configs; do
+  [ -f "$data/$config.safetensors" ] || PYTHONPATH="$root/python" /usr/bin/python3 \
+    "$root/python/tools/make_parity.py" --config "$config" --out "$data" >/dev/null
+  ours="$build/ours_$config.txt"
+  OMP_NUM_THREADS="$threads" "$build/bin/spvloc_bench_nn" "$config" "$data/$config.safetensors" \
+    "$data/${config}_io.safetensors" --panos "$panos" --reps "$reps" | grep '_ms ' >"$ours"
+  SPVLOC_RATIO_FILE="$ratio_file" OMP_NUM_THREADS="$threads" /usr/bin/python3 \
+    "$root/benchmarks/compare_torch.py" --config "$config" --dir "$data" --ours "$ours" \
+    --panos "$panos" --reps "$reps" --threads "$threads"
+  echo
+done
+printf 'ratio: %.2f\n' "$(cat "$ratio_file")"
+rm -f "$ratio_file"
