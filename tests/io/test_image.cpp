@@ -1,0 +1,45 @@
+// SPDX-License-Identifier: Apache-2.0
+/// @file PNG/JPG round trips and errors of io/image.hpp.
+#include <filesystem>
+#include <fstream>
+
+#include <doctest/doctest.h>
+
+#include <spvloc/io/image.hpp>
+
+TEST_CASE("image write/read round trip, grayscale conversion and errors naming the file") {
+    const std::string dir = SPVLOC_TEST_OUTPUT_DIR;
+    spvloc::io::Image rgb = spvloc::io::make_image(5, 3, 3);
+    for (std::size_t i = 0; i < rgb.pixels.size(); ++i)
+        rgb.pixels[i] = std::uint8_t(i * 7);
+    spvloc::io::write_image(dir + "/io_rgb.png", rgb);
+    const auto back = spvloc::io::read_image_rgb(dir + "/io_rgb.png");
+    CHECK(back.width == 5);
+    CHECK(back.height == 3);
+    CHECK(back.pixels == rgb.pixels);
+
+    spvloc::io::Image gray = spvloc::io::make_image(4, 2, 1);
+    gray.pixels = {0, 50, 100, 150, 200, 250, 10, 20};
+    spvloc::io::write_image(dir + "/io_gray.png", gray);
+    const auto g = spvloc::io::read_image_rgb(dir + "/io_gray.png");
+    REQUIRE(g.channels == 3);
+    CHECK(g.at(1, 0, 0) == 50);
+    CHECK(g.at(1, 0, 2) == 50);
+
+    spvloc::io::write_image(dir + "/io_rgb.jpg", rgb);
+    CHECK(spvloc::io::read_image_rgb(dir + "/io_rgb.jpg").width == 5);
+
+    const std::string bad = dir + "/io_not_an_image.png";
+    std::ofstream(bad) << "hello";
+    try {
+        (void)spvloc::io::read_image_rgb(bad);
+        FAIL("no exception");
+    } catch (const spvloc::io_error& e) {
+        CHECK(std::string(e.what()).find(bad) != std::string::npos);
+    }
+    CHECK_THROWS_AS((void)spvloc::io::read_image_rgb(dir + "/missing.png"), spvloc::io_error);
+    CHECK_THROWS_AS((void)spvloc::io::make_image(0, 3, 3), spvloc::shape_error);
+    spvloc::io::Image broken = rgb;
+    broken.pixels.pop_back();
+    CHECK_THROWS_AS(spvloc::io::write_image(dir + "/x.png", broken), spvloc::shape_error);
+}

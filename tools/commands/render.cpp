@@ -1,0 +1,130 @@
+// SPDX-License-Identifier: Apache-2.0
+/// @file `spvloc render`: semantic, depth, normal or photo-like RGB images of a scene, as an
+/// equirectangular panorama or (with --yaw/--pitch/--roll/--fov) a perspective view.
+#include <cstdio>
+#include <filesystem>
+#include <string>
+
+#include <spvloc/geometry/query_rotation.hpp>
+#include <spvloc/io/image.hpp>
+#include <spvloc/render.hpp>
+#include <spvloc/scene/s3d.hpp>
+
+#include "cli.hpp"
+#include "synth_hook.hpp"
+
+namespace {
+
+using spvloc::cli::Args;
+using spvloc::cli::usage_error;
+
+/// "HxW" with positive integers.
+std::pair<int, int> parse_size(const std::string& text) {
+    const auto x = text.find('x');
+    int h = 0, w = 0;
+    try {
+        if (x == std::string::npos)
+            throw std::invalid_argument("");
+        std::size_t used_h = 0, used_w = 0;
+        h = std::stoi(text.substr(0, x), &used_h);
+        w = std::stoi(text.substr(x + 1), &used_w);
+        if (used_h != x || used_w != text.size() - x - 1)
+            throw std::invalid_argument("");
+    } catch (const std::exception&) {
+        throw usage_error("--size expects HxW (e.g. 128x256), got '" + text + "'");
+    }
+    if (h <= 0 || w <= 0)
+        throw usage_error("--size " + text + ": height and width must be positive");
+    return {h, w};
+}
+
+int run(const Args& args) {
+    args.allow_only({"at", "kind", "size", "yaw", "pitch", "roll", "fov", "out", "extent", "empty",
+                     "seed", "help"});
+    if (args.positional().size() != 1)
+        throw usage_error("expected one SCENE (folder or annotation_3d.json)");
+    const std::string kind = args.str("kind", "semantic");
+    if (kind != "semantic" && kind != "depth" && kind != "normal" && kind != "rgb")
+        throw usage_error("--kind must be semantic, depth, normal or rgb, got '" + kind + "'");
+    const std::vector<double> at = args.numbers("at", 3);
+    const Eigen::Vector3d position(at[0], at[1], at[2]);
+    const bool perspective =
+        args.has("yaw") || args.has("pitch") || args.has("roll") || args.has("fov");
+    const auto [height, width] = parse_size(args.str("size", perspective ? "256x256" : "128x256"));
+    const std::string out = args.str("out");
+    const std::string extent_name = args.str("extent", kind == "rgb" ? "home" : "room");
+    if (extent_name != "room" && extent_name != "home")
+        throw usage_error("--extent must be room or home, got '" + extent_name + "'");
+    const auto extent =
+        extent_name == "room" ? spvloc::render::Extent::room : spvloc::render::Extent::home;
+
+    const spvloc::scene::Scene scene = spvloc::scene::read_scene(args.positional()[0]);
+    std::optional<spvloc::geometry::Pose> pose;
+    std::optional<spvloc::geometry::PinholeCamera> camera;
+    if (perspective) {
+        pose =
+            spvloc::geometry::query_pose(position, {spvloc::deg_to_rad(args.number("yaw", 0.0)),
+                                                    spvloc::deg_to_rad(args.number("pitch", 0.0)),
+                                                    spvloc::deg_to_rad(args.number("roll", 0.0))});
+        const double fov_deg = args.number("fov", 90.0);
+        if (!(fov_deg > 0.0 && fov_deg < 180.0))
+            throw usage_error("--fov " + std::to_string(fov_deg) + " must lie in (0, 180) degrees");
+        camera =
+            spvloc::geometry::PinholeCamera::from_fov(spvloc::deg_to_rad(fov_deg), width, height);
+    }
+    spvloc::geometry::ImageU8 img;
+    if (kind == "rgb") {
+        if (extent == spvloc::render::Extent::room)
+            throw usage_error("--kind rgb renders the whole home (--extent home)");
+        const spvloc::render::PhotoRenderer renderer(scene);
+        spvloc::render::PhotoOptions options;
+        options.seed = std::uint64_t(args.integer("seed", 0));
+        options.furnished = !args.flag("empty");
+        img = perspective ? renderer.perspective(*pose, *camera, options)
+                          : renderer.panorama(position, width, height, options);
+    } else {
+        const spvloc::render::SceneRenderer renderer(scene);
+        const spvloc::render::Channels channels{kind == "semantic", kind == "depth",
+                                                kind == "normal"};
+        const spvloc::render::GBuffer g =
+            perspective ? renderer.perspective(*pose, *camera, extent, channels)
+                        : renderer.panorama(position, width, height, extent, channels);
+        img = kind == "semantic" ? spvloc::render::colorize_semantic(g)
+              : kind == "depth"  ? spvloc::render::colorize_depth(g)
+                                 : spvloc::render::colorize_normal(g);
+    }
+    spvloc::io::write_image(out, img);
+    std::printf("wrote %s (%dx%d %s %s)\n", out.c_str(), height, width, kind.c_str(),
+                perspective ? "perspective" : "panorama");
+    return 0;
+}
+
+const spvloc::cli::Registrar registrar{
+    "render",
+    {"render SCENE --at X,Y,Z [--kind semantic|depth|normal|rgb] [--yaw D --pitch D --roll D "
+     "--fov D] [--size HxW] [--extent room|home] [--empty] [--seed N] --out F.png",
+     "render a panorama or perspective view of a scene (metres, degrees)",
+     {"help", "empty"},
+     run}};
+
+/// `spvloc synth` post-step: RGB panoramas (512×1024, as Structured3D's) of every panorama
+/// position, furnished into full/rgb_rawlight.png and empty into empty/rgb_rawlight.png.
+const spvloc::cli::SynthStepRegistrar rgb_panoramas{
+    "rgb panoramas", [](const spvloc::scene::Scene& scene, const std::filesystem::path& folder) {
+        const spvloc::render::PhotoRenderer renderer(scene);
+        for (std::size_t i = 0; i < scene.panoramas.size(); ++i) {
+            const spvloc::scene::Panorama& pano = scene.panoramas[i];
+            const std::filesystem::path dir = spvloc::scene::panorama_dir(folder, pano);
+            spvloc::render::PhotoOptions options;
+            options.seed = std::uint64_t(i) * 7919u + 1;
+            for (const bool furnished : {true, false}) {
+                options.furnished = furnished;
+                const std::filesystem::path sub = dir / (furnished ? "full" : "empty");
+                std::filesystem::create_directories(sub);
+                spvloc::io::write_image((sub / "rgb_rawlight.png").string(),
+                                        renderer.panorama(pano.position_m, 1024, 512, options));
+            }
+        }
+    }};
+
+} // namespace
