@@ -1,0 +1,33 @@
+// SPDX-License-Identifier: Apache-2.0
+/// @file Fuzz target: annotation_3d.json bytes -> Scene -> triangulation -> written JSON, which
+/// must parse again. Only spvloc::error (and malformed JSON) are clean rejections; any other
+/// exception, a crash or a sanitizer report is a finding.
+#include <cstddef>
+#include <cstdint>
+
+#include <nlohmann/json.hpp>
+
+#include <spvloc/scene/s3d.hpp>
+#include <spvloc/scene/triangulate.hpp>
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+    using namespace spvloc::scene;
+    nlohmann::json doc;
+    try {
+        doc = nlohmann::json::parse(data, data + size);
+    } catch (const nlohmann::json::parse_error&) {
+        return 0; // read_annotation turns this into a format_error
+    }
+    Scene scene;
+    try {
+        scene = parse_annotation(doc, "fuzz.json");
+    } catch (const spvloc::error&) {
+        return 0;
+    }
+    const SceneMeshes meshes = triangulate(scene);
+    (void)mesh_area_m2(meshes.clipped);
+    (void)scene_bounds(scene);
+    // What we write, we must read back.
+    (void)parse_annotation(annotation_json(scene), "fuzz-roundtrip.json");
+    return 0;
+}
