@@ -7,6 +7,7 @@
 #pragma once
 
 #include <chrono>
+#include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <filesystem>
@@ -280,7 +281,11 @@ inline void write_reference_cache(const std::filesystem::path& path, const Refer
         refs.positions_m.emplace_back(pos.data[std::size_t(3 * i)],
                                       pos.data[std::size_t(3 * i + 1)],
                                       pos.data[std::size_t(3 * i + 2)]);
-        refs.rooms.push_back(int(rooms.data[std::size_t(i)]));
+        const float room = rooms.data[std::size_t(i)];
+        if (!(room >= -1.0f && room <= 1e6f && room == std::floor(room)))
+            throw format_error(where + ": tensor 'rooms' holds " + std::to_string(room) +
+                               " at index " + std::to_string(i) + ", not a room index");
+        refs.rooms.push_back(int(room));
     }
     refs.features.resize(
         tensor::Shape4{int(p), int(feats.shape[1]), int(feats.shape[2]), int(feats.shape[3])});
