@@ -1,0 +1,211 @@
+// SPDX-License-Identifier: Apache-2.0
+/// @file Evaluation of a localizer on a test set (reference section 8, the paper's Tables 1
+/// and 3): every scene is prepared once, every query localized, and the ranked estimates are
+/// scored with geometry::evaluate_poses into the 6-D and 2-D recall tables, the top-3 recall,
+/// a chance level and timings.
+///
+/// The localizer is any EvaluationBackend, so that the same code path scores the real network
+/// (`spvloc eval`) and hand-made estimates (the tests).
+#pragma once
+
+#include <chrono>
+#include <concepts>
+#include <cstdint>
+#include <cstdio>
+#include <filesystem>
+#include <functional>
+#include <map>
+#include <span>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <nlohmann/json.hpp>
+
+#include <spvloc/core/error.hpp>
+#include <spvloc/core/units.hpp>
+#include <spvloc/geometry/metrics.hpp>
+#include <spvloc/geometry/pose.hpp>
+#include <spvloc/io/image.hpp>
+#include <spvloc/localize/testset.hpp>
+#include <spvloc/scene/synth.hpp>
+
+namespace spvloc::localize {
+
+/// A localizer as the evaluation drives it. `prepare(scene_folder)` makes the scene current
+/// (grid, reference panoramas, features) and returns its reference positions (world metres,
+/// the chance level draws from them); `localize(image, fov_rad)` returns the ranked
+/// world_from_camera estimates (best first, OpenCV axes, metres) of one query in the current
+/// scene, given its full horizontal FoV in radians.
+template <class B>
+concept EvaluationBackend = requires(B& backend, const std::filesystem::path& scene,
+                                     const io::Image& image, double fov_rad) {
+    { backend.prepare(scene) } -> std::convertible_to<std::vector<Eigen::Vector3d>>;
+    { backend.localize(image, fov_rad) } -> std::convertible_to<std::vector<geometry::Pose>>;
+};
+
+/// The paper's Table 1 columns of one error kind (6-D: 3-D translation and rotation errors;
+/// 2-D: (x, y) translation and yaw errors). Recalls are fractions of all queries.
+struct EvaluationTable {
+    geometry::RecallTable top1;  ///< recalls and medians of the best estimate
+    double top3_recall_1m = 0.0; ///< one of the first 3 estimates within 1 m
+};
+
+/// Result of evaluating a test set.
+struct EvaluationReport {
+    std::size_t query_count = 0;
+    std::size_t scene_count = 0;
+    EvaluationTable pose_6d;
+    EvaluationTable pose_2d;
+    /// Fraction of queries within 1 m (3-D) of a reference position drawn at random (seeded)
+    /// from the query's scene: what guessing a reference panorama achieves.
+    double chance_recall_1m = 0.0;
+    double queries_per_s = 0.0;       ///< queries / total time inside localize()
+    double prepare_s_per_scene = 0.0; ///< total time inside prepare() / scenes
+};
+
+/// Runtime options of evaluate_test_set.
+struct EvaluationOptions {
+    std::uint64_t chance_seed = 0; ///< seeds the chance-level draws
+    /// Called after every query with (queries done, total).
+    std::function<void(std::size_t, std::size_t)> progress;
+};
+
+/// Scores ranked estimates against the ground truth: the 6-D and 2-D tables and the chance
+/// level from `chance_positions_m` (one random reference position per query, metres). Throws
+/// config_error when the three lists differ in length.
+[[nodiscard]] inline EvaluationReport
+score_estimates(std::span<const std::vector<geometry::Pose>> estimates,
+                std::span<const geometry::Pose> ground_truth,
+                std::span<const Eigen::Vector3d> chance_positions_m) {
+    if (chance_positions_m.size() != ground_truth.size())
+        throw config_error("evaluation: " + std::to_string(chance_positions_m.size()) +
+                           " chance positions but " + std::to_string(ground_truth.size()) +
+                           " ground-truth poses");
+    const geometry::MetricsTable m = geometry::evaluate_poses(estimates, ground_truth);
+    EvaluationReport r;
+    r.query_count = m.query_count;
+    r.pose_6d = {m.pose_6d, m.top3_6d.recall_1m};
+    r.pose_2d = {m.pose_2d, m.top3_2d.recall_1m};
+    std::size_t near = 0;
+    for (std::size_t i = 0; i < ground_truth.size(); ++i)
+        near += (chance_positions_m[i] - ground_truth[i].position_m()).norm() < 1.0;
+    r.chance_recall_1m = ground_truth.empty() ? 0.0 : double(near) / double(ground_truth.size());
+    return r;
+}
+
+/// Evaluates `backend` on every query of `set`: scenes are prepared once each, in order of
+/// first appearance; query images are decoded outside the timed calls. Throws config_error
+/// for an empty test set, a query image whose size differs from the test set's, or a scene
+/// without reference positions; io_error/format_error from reading images.
+template <EvaluationBackend Backend>
+[[nodiscard]] EvaluationReport evaluate_test_set(const TestSet& set, Backend& backend,
+                                                 const EvaluationOptions& options = {}) {
+    using clock = std::chrono::steady_clock;
+    if (set.queries.empty())
+        throw config_error(set.folder.string() + ": the test set has no queries");
+    std::map<std::filesystem::path, std::vector<std::size_t>> by_scene;
+    std::vector<std::filesystem::path> scene_order;
+    for (std::size_t i = 0; i < set.queries.size(); ++i) {
+        const std::filesystem::path scene = set.scene_path(i);
+        auto [it, inserted] = by_scene.try_emplace(scene);
+        if (inserted)
+            scene_order.push_back(scene);
+        it->second.push_back(i);
+    }
+    const std::size_t n = set.queries.size();
+    std::vector<std::vector<geometry::Pose>> estimates(n);
+    std::vector<geometry::Pose> truth(n);
+    std::vector<Eigen::Vector3d> chance(n);
+    scene::SynthRng rng(options.chance_seed);
+    double prepare_s = 0.0, localize_s = 0.0;
+    std::size_t done = 0;
+    for (const std::filesystem::path& scene : scene_order) {
+        const auto t0 = clock::now();
+        const std::vector<Eigen::Vector3d> references = backend.prepare(scene);
+        prepare_s += std::chrono::duration<double>(clock::now() - t0).count();
+        if (references.empty())
+            throw config_error(scene.string() + ": the scene has no reference positions");
+        for (std::size_t i : by_scene[scene]) {
+            const TestQuery& q = set.queries[i];
+            const std::filesystem::path image_path = set.image_path(i);
+            const io::Image image = io::read_image_rgb(image_path.string());
+            if (image.width != set.image_size || image.height != set.image_size)
+                throw config_error(
+                    image_path.string() + ": query image is " + std::to_string(image.height) + "x" +
+                    std::to_string(image.width) + ", the test set says " +
+                    std::to_string(set.image_size) + "x" + std::to_string(set.image_size));
+            const auto t1 = clock::now();
+            estimates[i] = backend.localize(image, deg_to_rad(q.fov_deg));
+            localize_s += std::chrono::duration<double>(clock::now() - t1).count();
+            truth[i] = ground_truth_pose(q, set.roll_axis);
+            chance[i] = rng.pick(references);
+            if (options.progress)
+                options.progress(++done, n);
+        }
+    }
+    EvaluationReport report = score_estimates(estimates, truth, chance);
+    report.scene_count = scene_order.size();
+    report.queries_per_s = localize_s > 0.0 ? double(n) / localize_s : 0.0;
+    report.prepare_s_per_scene = prepare_s / double(scene_order.size());
+    return report;
+}
+
+/// The `--json` object of `spvloc eval`: {"n", "6d", "2d", "chance_recall_1m",
+/// "queries_per_s", "prepare_s_per_scene"}; "6d" and "2d" hold recall_10cm, recall_25cm,
+/// recall_50cm, recall_1m, recall_1m_30deg, top3_recall_1m (fractions), median_terr_cm and
+/// median_rerr_deg (null when no query is within 1 m).
+[[nodiscard]] inline nlohmann::ordered_json report_json(const EvaluationReport& r) {
+    const auto number = [](double v) {
+        return std::isfinite(v) ? nlohmann::ordered_json(v) : nlohmann::ordered_json(nullptr);
+    };
+    const auto table = [&](const EvaluationTable& t) {
+        nlohmann::ordered_json j;
+        j["recall_10cm"] = t.top1.recall_10cm;
+        j["recall_25cm"] = t.top1.recall_25cm;
+        j["recall_50cm"] = t.top1.recall_50cm;
+        j["recall_1m"] = t.top1.recall_1m;
+        j["recall_1m_30deg"] = t.top1.recall_1m_30deg;
+        j["top3_recall_1m"] = t.top3_recall_1m;
+        j["median_terr_cm"] = number(t.top1.median_terr_cm);
+        j["median_rerr_deg"] = number(t.top1.median_rerr_deg);
+        return j;
+    };
+    nlohmann::ordered_json j;
+    j["n"] = r.query_count;
+    j["6d"] = table(r.pose_6d);
+    j["2d"] = table(r.pose_2d);
+    j["chance_recall_1m"] = r.chance_recall_1m;
+    j["queries_per_s"] = r.queries_per_s;
+    j["prepare_s_per_scene"] = r.prepare_s_per_scene;
+    return j;
+}
+
+/// The report as a text table in the paper's Table 1 layout (medians over queries within
+/// 1 m, recalls in percent), one row for 6-D and one for 2-D, then chance level and timing.
+[[nodiscard]] inline std::string format_report(const EvaluationReport& r) {
+    std::string out;
+    char line[256];
+    std::snprintf(line, sizeof line, "%zu queries in %zu scene(s)\n", r.query_count, r.scene_count);
+    out += line;
+    out += "      <1m med terr  <1m med rerr   10cm    25cm    50cm     1m   1m&30deg  top-3 1m\n";
+    out += "          (cm)          (deg)       (%)     (%)     (%)     (%)     (%)       (%)\n";
+    const auto row = [&](const char* name, const EvaluationTable& t) {
+        std::snprintf(
+            line, sizeof line, "%-4s %10.2f %13.2f %10.2f %7.2f %7.2f %7.2f %8.2f %9.2f\n", name,
+            t.top1.median_terr_cm, t.top1.median_rerr_deg, 100.0 * t.top1.recall_10cm,
+            100.0 * t.top1.recall_25cm, 100.0 * t.top1.recall_50cm, 100.0 * t.top1.recall_1m,
+            100.0 * t.top1.recall_1m_30deg, 100.0 * t.top3_recall_1m);
+        out += line;
+    };
+    row("6D", r.pose_6d);
+    row("2D", r.pose_2d);
+    std::snprintf(line, sizeof line,
+                  "chance (random reference position): 1m recall %.2f %%\n"
+                  "timing: %.3f queries/s, %.3f s prepare per scene\n",
+                  100.0 * r.chance_recall_1m, r.queries_per_s, r.prepare_s_per_scene);
+    out += line;
+    return out;
+}
+
+} // namespace spvloc::localize
