@@ -5,6 +5,7 @@
 #include <spvloc/core.hpp>
 #include <spvloc/geometry.hpp>
 #include <spvloc/io.hpp>
+#include <spvloc/localize.hpp>
 #include <spvloc/nn.hpp>
 #include <spvloc/render.hpp>
 #include <spvloc/scene.hpp>

@@ -17,6 +17,7 @@
 #include <Eigen/Core>
 
 #include <spvloc/core/error.hpp>
+#include <spvloc/geometry/metrics.hpp>
 #include <spvloc/geometry/perspective_crop.hpp>
 #include <spvloc/geometry/pinhole.hpp>
 #include <spvloc/geometry/pose.hpp>
@@ -363,10 +364,9 @@ inline std::string fixed(double v, int digits) {
                           detail::fixed(pose.position_m().z(), 2) + ") M  YAW " +
                           detail::fixed(rad_to_deg(geometry::yaw_rad(pose)), 1);
     if (in.truth) {
-        const double dt = (in.truth->position_m() - pose.position_m()).norm();
-        const double dyaw = std::abs(std::remainder(
-            rad_to_deg(geometry::yaw_rad(*in.truth) - geometry::yaw_rad(pose)), 360.0));
-        caption += "   ERROR " + detail::fixed(dt, 2) + " M  YAW " + detail::fixed(dyaw, 1);
+        const auto e = geometry::pose_error(pose, *in.truth);
+        caption += "   ERROR " + detail::fixed(e.translation_m, 2) + " M  YAW " +
+                   detail::fixed(e.yaw_deg, 1);
     }
     cv.text(gap, y, caption, ink);
     cv.rect(gap, y + label, width - gap, y + label + plan_h - 1, {200, 200, 200}, 1.0);

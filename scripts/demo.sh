@@ -1,0 +1,51 @@
+#!/usr/bin/env bash
+# End-to-end demo: install what is missing, build, generate a home, render a photo-like query
+# at a pose the localizer is not told, localize it with the shipped mini model, print the
+# estimate, its error against the hidden truth and the timing, and write the result picture.
+#
+#   scripts/demo.sh [OUT_DIR]        (SPVLOC_BUILD_DIR=dir to use an existing build folder)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+out=${1:-demo-output}
+build=${SPVLOC_BUILD_DIR:-build}
+seed=${SPVLOC_DEMO_SEED:-12}
+yaw_deg=35
+fov_deg=90
+model=models/spvloc-mini.safetensors
+
+echo "== 1/5 dependencies"
+scripts/install-deps.sh
+echo "== 2/5 build ($build)"
+if [[ "$build" == build ]]; then
+  scripts/build.sh
+else
+  cmake --build "$build" -j"$(nproc)" --target spvloc_cli >/dev/null
+fi
+spvloc="$build/bin/spvloc"
+
+mkdir -p "$out"
+echo "== 3/5 generate home (seed $seed) -> $out/home"
+rm -rf "$out/home"
+"$spvloc" synth --seed "$seed" --out "$out/home"
+
+# The hidden truth: the first panorama position of the home (camera_xyz.txt, millimetres),
+# looking at yaw $yaw_deg degrees. Only the photo and its FoV are given to the localizer.
+xyz_file=$(find "$out/home/2D_rendering" -name camera_xyz.txt | sort | head -n 1)
+read -r x_mm y_mm z_mm <"$xyz_file"
+at=$(awk -v x="$x_mm" -v y="$y_mm" -v z="$z_mm" 'BEGIN { printf "%.4f,%.4f,%.4f", x/1000, y/1000, z/1000 }')
+echo "== 4/5 render the query photo -> $out/query.png"
+"$spvloc" render "$out/home" --at "$at" --kind rgb --yaw "$yaw_deg" --pitch 0 --roll 0 \
+  --fov "$fov_deg" --size 240x320 --out "$out/query.png"
+
+echo "== 5/5 localize"
+if [[ ! -f "$model" ]]; then
+  cat <<MSG
+$model does not exist yet: the trained mini model has not been shipped, so this demo stops
+here. What it did: built spvloc, generated the home $out/home and rendered the query photo
+$out/query.png (${fov_deg} deg FoV). No pose was estimated.
+MSG
+  exit 3
+fi
+"$spvloc" localize --scene "$out/home" --model "$model" --image "$out/query.png" \
+  --fov "$fov_deg" --grid rooms --refine 1 --gt "$at,$yaw_deg" --viz "$out/result.png"
+echo "hidden truth: position ($at) m, yaw $yaw_deg deg; picture: $out/result.png"

@@ -1,0 +1,238 @@
+// SPDX-License-Identifier: Apache-2.0
+/// @file `spvloc localize`: 6-DoF pose of one photo (or of every photo of a folder or list file)
+/// in a scene, from the scene itself (references prepared on the fly) or from a reference cache.
+#include <algorithm>
+#include <cctype>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include <spvloc/core/parallel.hpp>
+#include <spvloc/geometry/metrics.hpp>
+#include <spvloc/geometry/query_rotation.hpp>
+#include <spvloc/io/image.hpp>
+#include <spvloc/localize.hpp>
+#include <spvloc/scene/s3d.hpp>
+
+#include "cli.hpp"
+#include "localize_common.hpp"
+
+namespace {
+
+using spvloc::cli::Args;
+using spvloc::cli::usage_error;
+namespace fs = std::filesystem;
+namespace loc = spvloc::localize;
+
+/// The photos to localize: --image, every PNG/JPG of --images DIR (sorted), or the lines of
+/// --list FILE (relative paths resolve against the list's folder).
+std::vector<std::string> query_images(const Args& args) {
+    const int given = int(args.has("image")) + int(args.has("images")) + int(args.has("list"));
+    if (given != 1)
+        throw usage_error("give exactly one of --image IMG, --images DIR or --list FILE");
+    if (args.has("image"))
+        return {args.str("image")};
+    std::vector<std::string> out;
+    if (args.has("images")) {
+        const fs::path dir = args.str("images");
+        if (!fs::is_directory(dir))
+            throw spvloc::io_error("--images: '" + dir.string() + "' is not a folder");
+        for (const auto& e : fs::directory_iterator(dir)) {
+            std::string ext = e.path().extension().string();
+            std::transform(ext.begin(), ext.end(), ext.begin(), ::tolower);
+            if (e.is_regular_file() && (ext == ".png" || ext == ".jpg" || ext == ".jpeg"))
+                out.push_back(e.path().string());
+        }
+        std::sort(out.begin(), out.end());
+        if (out.empty())
+            throw spvloc::io_error("--images: no .png/.jpg files in '" + dir.string() + "'");
+        return out;
+    }
+    const fs::path list = args.str("list");
+    std::ifstream f(list);
+    if (!f)
+        throw spvloc::io_error("--list: cannot read '" + list.string() + "'");
+    for (std::string line; std::getline(f, line);) {
+        line.erase(line.find_last_not_of(" \t\r") + 1);
+        if (line.empty() || line[0] == '#')
+            continue;
+        const fs::path p = line;
+        out.push_back(p.is_absolute() ? p.string() : (list.parent_path() / p).string());
+    }
+    if (out.empty())
+        throw spvloc::io_error("--list: '" + list.string() + "' names no image");
+    return out;
+}
+
+nlohmann::ordered_json result_json(const loc::LocalizeResult& r, double prepare_ms) {
+    nlohmann::ordered_json j;
+    j["candidates"] = nlohmann::ordered_json::array();
+    for (std::size_t i = 0; i < r.candidates.size(); ++i) {
+        const auto& c = r.candidates[i];
+        // The first candidate carries the refined pose when refinement ran.
+        const spvloc::geometry::Pose& pose = i == 0 ? r.pose : c.pose;
+        const Eigen::Vector3d p = pose.position_m();
+        const Eigen::Quaterniond q = pose.quaternion();
+        j["candidates"].push_back({{"position_m", {p.x(), p.y(), p.z()}},
+                                   {"quaternion_wxyz", {q.w(), q.x(), q.y(), q.z()}},
+                                   {"score", c.score},
+                                   {"reference_index", c.reference_index}});
+    }
+    const auto& t = r.timing;
+    nlohmann::ordered_json tj;
+    if (prepare_ms > 0)
+        tj["prepare"] = prepare_ms;
+    tj["preprocess"] = t.preprocess_ms;
+    tj["encode_query"] = t.encode_ms;
+    tj["score"] = t.score_ms;
+    tj["pose"] = t.pose_ms;
+    tj["viewport"] = t.viewport_ms;
+    tj["refine"] = t.refine_ms;
+    tj["total"] = t.total_ms;
+    j["timing_ms"] = tj;
+    return j;
+}
+
+void print_text(const std::string& image, const loc::LocalizeResult& r,
+                const loc::ReferenceSet& refs, const std::optional<spvloc::geometry::Pose>& gt) {
+    const auto& p = r.pose;
+    std::printf("%s\n  position (%.3f, %.3f, %.3f) m  yaw %.1f deg  pitch %.1f deg\n",
+                image.c_str(), p.position_m().x(), p.position_m().y(), p.position_m().z(),
+                spvloc::rad_to_deg(spvloc::geometry::yaw_rad(p)),
+                spvloc::rad_to_deg(spvloc::geometry::pitch_rad(p)));
+    const auto& best = r.candidates.front();
+    std::printf("  best reference %d (room %d) score %.4f, %zu candidates, %zu refinement steps\n",
+                best.reference_index, refs.rooms[std::size_t(best.reference_index)], best.score,
+                r.candidates.size(), r.refinement.size());
+    if (gt) {
+        const auto e = spvloc::geometry::pose_error(p, *gt);
+        std::printf("  error vs ground truth: %.3f m (%.3f m in xy), yaw %.1f deg\n",
+                    e.translation_m, e.translation_2d_m, e.yaw_deg);
+    }
+    const auto& t = r.timing;
+    std::printf("  timing: preprocess %.1f ms, encode %.1f ms, score %.1f ms (%d refs), pose %.1f "
+                "ms, viewport %.1f ms, refine %.1f ms, total %.1f ms\n",
+                t.preprocess_ms, t.encode_ms, t.score_ms, refs.size(), t.pose_ms, t.viewport_ms,
+                t.refine_ms, t.total_ms);
+}
+
+int run(const Args& args) {
+    std::set<std::string> allowed{"scene", "cache",  "model", "image", "images",  "list", "fov",
+                                  "top",   "refine", "json",  "viz",   "threads", "gt",   "help"};
+    allowed.insert(spvloc::cli::grid_options.begin(), spvloc::cli::grid_options.end());
+    args.allow_only(allowed);
+    if (!args.positional().empty())
+        throw usage_error("unexpected argument '" + args.positional()[0] + "'");
+    if (args.has("scene") == args.has("cache"))
+        throw usage_error("give exactly one of --scene SCENE or --cache CACHE");
+    const double fov_deg = args.number("fov");
+    if (!(fov_deg > 0.0 && fov_deg < 180.0))
+        throw usage_error("--fov " + std::to_string(fov_deg) +
+                          " must lie in (0, 180) degrees (full horizontal FoV)");
+    loc::LocalizeOptions options;
+    options.top_n = int(args.integer("top", 3));
+    options.refine_iterations = int(args.integer("refine", 0));
+    if (options.top_n < 1 || options.refine_iterations < 0)
+        throw usage_error("--top must be >= 1 and --refine >= 0");
+    const bool json = args.flag("json");
+    const std::string viz = args.str("viz", "");
+    options.viewport_mask = !viz.empty();
+    if (args.has("threads"))
+        spvloc::set_thread_count(int(args.integer("threads", 0)));
+    std::optional<spvloc::geometry::Pose> gt;
+    if (args.has("gt")) {
+        const auto v = args.numbers("gt", 4);
+        gt = spvloc::geometry::query_pose({v[0], v[1], v[2]}, {spvloc::deg_to_rad(v[3]), 0, 0});
+    }
+    const std::vector<std::string> images = query_images(args);
+    if (images.size() > 1 && !viz.empty())
+        throw usage_error("--viz draws one result; use it with --image");
+
+    const spvloc::io::SafeTensors weights(args.str("model"));
+    const std::string model_fp = spvloc::localize::model_fingerprint(weights);
+    std::unique_ptr<loc::ReferenceSet> cached;
+    std::string scene_path;
+    if (args.has("cache")) {
+        cached = std::make_unique<loc::ReferenceSet>(loc::read_reference_cache(args.str("cache")));
+        loc::check_reference_cache(
+            *cached,
+            {weights.metadata("architecture").value_or(""), model_fp, std::nullopt, std::nullopt},
+            "reference cache '" + args.str("cache") + "'");
+        scene_path = cached->scene_path;
+    } else {
+        scene_path = args.str("scene");
+    }
+    // The scene is needed to prepare references, to refine and to draw the picture.
+    const bool need_scene = !cached || options.refine_iterations > 0 || !viz.empty();
+    std::unique_ptr<spvloc::scene::Scene> scene;
+    std::unique_ptr<spvloc::render::SceneRenderer> renderer;
+    if (need_scene) {
+        if (scene_path.empty() || !fs::exists(scene_path))
+            throw spvloc::config_error("the cache's scene '" + scene_path +
+                                       "' is not available (needed for --refine / --viz)");
+        scene = std::make_unique<spvloc::scene::Scene>(spvloc::scene::read_scene(scene_path));
+        if (cached)
+            loc::check_reference_cache(*cached,
+                                       {cached->architecture, cached->model_fingerprint,
+                                        loc::scene_fingerprint(*scene), std::nullopt},
+                                       "reference cache '" + args.str("cache") + "'");
+        renderer = std::make_unique<spvloc::render::SceneRenderer>(*scene);
+    }
+
+    return spvloc::cli::with_architecture(weights, [&]<class Config>() {
+        double prepare_ms = 0.0;
+        loc::ReferenceSet prepared;
+        if (!cached) {
+            spvloc::nn::SpvlocNetwork<Config> encoder(weights, 8);
+            loc::PrepareTiming pt;
+            prepared = spvloc::cli::prepare_with_progress(*scene, *renderer, encoder,
+                                                          spvloc::cli::grid_from_args(args),
+                                                          model_fp, scene_path, &pt);
+            prepare_ms = pt.render_ms + pt.encode_ms;
+        }
+        const loc::ReferenceSet& refs = cached ? *cached : prepared;
+        loc::Localizer<Config> localizer(weights, refs, renderer.get());
+        for (std::size_t i = 0; i < images.size(); ++i) {
+            const spvloc::io::Image img = spvloc::io::read_image_rgb(images[i]);
+            const auto camera = spvloc::geometry::PinholeCamera::from_fov(
+                spvloc::deg_to_rad(fov_deg), img.width, img.height);
+            if (images.size() > 1)
+                std::fprintf(stderr, "localize: %zu/%zu %s\n", i + 1, images.size(),
+                             images[i].c_str());
+            const auto res = localizer.localize(img, camera, options);
+            if (json) {
+                auto j = result_json(res, i == 0 ? prepare_ms : 0.0);
+                if (images.size() > 1) {
+                    nlohmann::ordered_json line{{"image", images[i]}};
+                    line.update(j);
+                    j = line;
+                }
+                std::printf("%s\n", j.dump(images.size() > 1 ? -1 : 2).c_str());
+            } else {
+                print_text(images[i], res, refs, gt);
+            }
+            if (!viz.empty()) {
+                spvloc::io::write_image(
+                    viz, loc::result_picture({img, camera, res, refs, *renderer, gt}));
+                std::fprintf(stderr, "localize: wrote %s\n", viz.c_str());
+            }
+        }
+        return 0;
+    });
+}
+
+const spvloc::cli::Registrar registrar{
+    "localize",
+    {"localize (--scene SCENE | --cache CACHE) --model M (--image IMG | --images DIR | --list "
+     "FILE) --fov DEG [--top N --refine K --json --viz F.png --gt X,Y,Z,YAW_DEG --threads N "
+     "--grid global|rooms --grid-step M --height M]",
+     "6-DoF pose of a photo in a scene (JSON with --json; one result per image)",
+     {"json", "help"},
+     run}};
+
+} // namespace
