@@ -141,7 +141,10 @@ def test_query_normals_are_camera_frame(batch):
     sem, n, r = batch["query_semantic"], batch["query_normal"], batch["query_rotation"]
     hit = sem > 0
     assert np.allclose(np.linalg.norm(n[hit], axis=-1), 1.0, atol=1e-4)
-    assert not n[~hit].any()
+    # Normals come from the unclipped geometry (reference section 5), so open passages, void
+    # in the semantics, may carry a wall normal: every normal is unit length or zero.
+    norm = np.linalg.norm(n, axis=-1)
+    assert np.all((np.abs(norm - 1.0) < 1e-4) | (norm == 0.0))
     # Camera frame [right, up, forward] -> OpenCV (x, -y, z) -> world via R.
     cv = n * np.array([1.0, -1.0, 1.0], np.float32)
     world = np.einsum("bij,bhwj->bhwi", r, cv)
