@@ -68,6 +68,23 @@ render::Channels channels_of(const std::string& kind) {
     throw config_error("kind '" + kind + "': expected 'semantic', 'depth' or 'normal'");
 }
 
+render::PhotoOptions photo_options(bool furnished, std::uint64_t seed) {
+    render::PhotoOptions o;
+    o.seed = seed;
+    o.furnished = furnished;
+    return o;
+}
+
+/// (H, W, 3) uint8 array of the RGB image `render()` returns, rendered without the GIL.
+template <class Fn> py::array_t<std::uint8_t> rgb_without_gil(Fn&& render) {
+    geometry::ImageU8 img;
+    {
+        py::gil_scoped_release nogil;
+        img = render();
+    }
+    return to_numpy(img.pixels, {img.height, img.width, 3});
+}
+
 geometry::Pose query_pose_deg(const std::vector<double>& position, double yaw, double pitch,
                               double roll) {
     return geometry::query_pose(vec3(position, "position"),
@@ -192,15 +209,9 @@ PYBIND11_MODULE(spvloc_py, m) {
                std::uint64_t seed) {
                 const auto pose = query_pose_deg(position, yaw_deg, pitch_deg, roll_deg);
                 const auto cam = geometry::PinholeCamera::from_fov(deg_to_rad(fov_deg), size, size);
-                render::PhotoOptions o;
-                o.seed = seed;
-                o.furnished = furnished;
-                geometry::ImageU8 img;
-                {
-                    py::gil_scoped_release nogil;
-                    img = h.photo().perspective(pose, cam, o);
-                }
-                return to_numpy(img.pixels, {img.height, img.width, 3});
+                return rgb_without_gil([&] {
+                    return h.photo().perspective(pose, cam, photo_options(furnished, seed));
+                });
             },
             py::arg("position"), py::arg("yaw_deg"), py::arg("pitch_deg"), py::arg("roll_deg"),
             py::arg("fov_deg"), py::arg("size"), py::arg("furnished") = true, py::arg("seed") = 0,
@@ -209,15 +220,10 @@ PYBIND11_MODULE(spvloc_py, m) {
             "render_rgb_panorama",
             [](const render::TrainingHome& h, const std::vector<double>& position, int height,
                int width, bool furnished, std::uint64_t seed) {
-                render::PhotoOptions o;
-                o.seed = seed;
-                o.furnished = furnished;
-                geometry::ImageU8 img;
-                {
-                    py::gil_scoped_release nogil;
-                    img = h.photo().panorama(vec3(position, "position"), width, height, o);
-                }
-                return to_numpy(img.pixels, {img.height, img.width, 3});
+                const Eigen::Vector3d p = vec3(position, "position");
+                return rgb_without_gil([&] {
+                    return h.photo().panorama(p, width, height, photo_options(furnished, seed));
+                });
             },
             py::arg("position"), py::arg("height") = 128, py::arg("width") = 256,
             py::arg("furnished") = true, py::arg("seed") = 0,

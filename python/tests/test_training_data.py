@@ -187,3 +187,19 @@ def test_training_tensors(batch):
     assert t["query_semantic"].dtype == torch.int64
     assert t["near"].dtype == torch.bool and int(t["near"].sum()) == 4 * b
     assert abs(float(t["query"].mean())) < 2.0
+
+
+def test_home_renderers():
+    home = sp.Home(3)
+    p = home.panoramas[0]
+    rgb = home.render_rgb(p, 30, 0, 0, 90, 64, furnished=True, seed=1)
+    assert rgb.shape == (64, 64, 3) and rgb.dtype == np.uint8 and rgb.std() > 5
+    assert np.array_equal(rgb, home.render_rgb(p, 30, 0, 0, 90, 64, furnished=True, seed=1))
+    pano = home.render_rgb_panorama(p, 32, 64)
+    assert pano.shape == (32, 64, 3)
+    depth = home.render_panorama(p, 32, 64, kind="depth")
+    assert depth.dtype == np.float32 and depth.max() > 0.5
+    normal = home.render_panorama(p, 32, 64, kind="normal")
+    assert normal.shape == (32, 64, 3)
+    with pytest.raises(sp.Error, match="kind"):
+        home.render_panorama(p, 32, 64, kind="colour")
