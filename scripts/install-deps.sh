@@ -3,9 +3,8 @@
 set -euo pipefail
 packages=(cmake g++ make pkg-config git clang-format libeigen3-dev libxtensor-dev doctest-dev libstb-dev
   nlohmann-json3-dev libbenchmark-dev libomp-dev pybind11-dev python3-dev python3-numpy
-  python3-torch python3-torchvision python3-pytest python3-yaml)
+  python3-torch python3-torchvision python3-pytest python3-yaml clang libclang-rt-14-dev)
 if [[ "${SPVLOC_WITH_EMBREE:-0}" == 1 ]]; then packages+=(libembree-dev); fi
-if [[ "${SPVLOC_WITH_FUZZ:-0}" == 1 ]]; then packages+=(clang libclang-rt-14-dev); fi
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
