@@ -1,11 +1,13 @@
 // SPDX-License-Identifier: Apache-2.0
 /// @file Semantic 128×256 panoramas with spvloc's BVH and with Embree 3: same triangles, same
 /// rays, same threads (parallel_for over rows/tiles for both). Prints ms/panorama, the agreement
-/// of the hit triangle ids and, as the last line, `ratio: X.XX` = ours / Embree's best.
+/// of the hit triangle ids and, as the last line, `ratio: X.XX`: the median over scenes of our
+/// best time / Embree's best time (minimum over repetitions and, for Embree, its three modes).
 ///
 /// Usage: spvloc_bench_render_embree [--reps N]
-/// Scene: the 894-triangle room set of reference/machine-baselines.md section 5 (5×4 rooms with
-/// doors, windows and two furniture boxes each), rotated to spvloc's z-up frame.
+/// Scenes: the 894-triangle room set of reference/machine-baselines.md section 5 (5×4 rooms with
+/// doors, windows and two furniture boxes each, rotated to spvloc's z-up frame) and generated
+/// homes (seeds 1-5) from their panorama positions.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -22,6 +24,8 @@
 #include <spvloc/render/bvh.hpp>
 #include <spvloc/render/raycaster.hpp>
 #include <spvloc/scene/scene.hpp>
+#include <spvloc/scene/synth.hpp>
+#include <spvloc/scene/triangulate.hpp>
 
 namespace {
 
@@ -147,20 +151,13 @@ std::pair<double, double> time_ms(const std::vector<Eigen::Vector3f>& origins, i
 
 enum class EmbreeMode { single, row16, tile16 };
 
-} // namespace
-
-int main(int argc, char** argv) {
-    int reps = 10;
-    for (int i = 1; i + 1 < argc; ++i)
-        if (!std::strcmp(argv[i], "--reps"))
-            reps = std::max(1, std::atoi(argv[i + 1]));
-    const RoomSet set;
-    const TriangleMesh& mesh = set.mesh;
+/// Times both renderers on one scene; returns {our best ms, Embree's best ms}.
+std::pair<double, double> run_scene(const char* name, const TriangleMesh& mesh,
+                                    const std::vector<Eigen::Vector3f>& origins, int reps) {
     const spvloc::geometry::EquirectRayTable table(pano_w, pano_h);
     const std::vector<Eigen::Vector3f>& dirs = table.rays();
-    std::printf("scene: machine-baselines room set, %zu triangles, %zu origins, %dx%d panoramas, "
-                "%d threads, %d reps\n",
-                mesh.triangles.size(), set.origins.size(), pano_h, pano_w, spvloc::thread_count(),
+    std::printf("scene: %s, %zu triangles, %zu origins, %dx%d panoramas, %d threads, %d reps\n",
+                name, mesh.triangles.size(), origins.size(), pano_h, pano_w, spvloc::thread_count(),
                 reps);
 
     // --- ours ---
@@ -249,21 +246,23 @@ int main(int argc, char** argv) {
         };
     };
 
-    const auto [ours_med, ours_min] = time_ms(set.origins, reps, ours);
+    const auto [ours_med, ours_min] = time_ms(origins, reps, ours);
+    double embree_min = 1e30;
     std::printf("spvloc packets 4x4          : median %.3f ms/panorama (min %.3f)\n", ours_med,
                 ours_min);
     double embree_best = 1e30;
     const char* names[] = {"Embree rtcIntersect1       ", "Embree rtcIntersect16 16x1 C",
                            "Embree rtcIntersect16 4x4 C "};
     for (EmbreeMode m : {EmbreeMode::single, EmbreeMode::row16, EmbreeMode::tile16}) {
-        const auto [med, mn] = time_ms(set.origins, reps, embree(m));
+        const auto [med, mn] = time_ms(origins, reps, embree(m));
         std::printf("%s: median %.3f ms/panorama (min %.3f)\n", names[int(m)], med, mn);
         embree_best = std::min(embree_best, med);
+        embree_min = std::min(embree_min, mn);
     }
 
     // Same rays, same answers? Compare hit triangles and semantics over all origins.
     std::size_t same_id = 0, same_sem = 0, total = 0, hit_count = 0;
-    for (const auto& o : set.origins) {
+    for (const auto& o : origins) {
         ours(o);
         embree(EmbreeMode::single)(o);
         for (std::size_t i = 0; i < hits.size(); ++i) {
@@ -279,6 +278,45 @@ int main(int argc, char** argv) {
                 100.0 * double(hit_count) / double(total));
     rtcReleaseScene(sc);
     rtcReleaseDevice(dev);
-    std::printf("ratio: %.2f\n", ours_med / embree_best);
+    std::printf("  median ratio %.2f, best ratio %.2f\n", ours_med / embree_best,
+                ours_min / embree_min);
+    return {ours_min, embree_min};
+}
+
+} // namespace
+
+int main(int argc, char** argv) {
+    int reps = 10;
+    for (int i = 1; i + 1 < argc; ++i)
+        if (!std::strcmp(argv[i], "--reps"))
+            reps = std::max(1, std::atoi(argv[i + 1]));
+    const RoomSet set;
+    const auto [rooms_ours, rooms_embree] =
+        run_scene("machine-baselines room set", set.mesh, set.origins, reps);
+    // Generated homes (spvloc synth seeds 1-5, furnished generator, whole-home clipped mesh),
+    // from every panorama position.
+    double ours_sum = rooms_ours, embree_sum = rooms_embree;
+    std::vector<double> ratios{rooms_ours / rooms_embree};
+    for (std::uint64_t seed = 1; seed <= 5; ++seed) {
+        const spvloc::scene::Scene home = spvloc::scene::generate_home(seed);
+        const TriangleMesh mesh = spvloc::scene::home_mesh(home, spvloc::scene::MeshKind::clipped);
+        std::vector<Eigen::Vector3f> origins;
+        for (const auto& p : home.panoramas)
+            origins.push_back(p.position_m.cast<float>());
+        const std::string name = "generated home seed " + std::to_string(seed);
+        const auto [o, e] = run_scene(name.c_str(), mesh, origins, reps);
+        ours_sum += o;
+        embree_sum += e;
+        ratios.push_back(o / e);
+    }
+    // Per scene: best times (minimum over repetitions; for Embree also over its modes). The
+    // median of the per-scene ratios is robust to a scene whose repetitions were all disturbed
+    // on a shared machine.
+    std::printf("all scenes: spvloc %.3f ms, Embree %.3f ms (sums of per-scene best times)\n",
+                ours_sum, embree_sum);
+    std::sort(ratios.begin(), ratios.end());
+    const std::size_t m = ratios.size();
+    const double median = m % 2 ? ratios[m / 2] : 0.5 * (ratios[m / 2 - 1] + ratios[m / 2]);
+    std::printf("ratio: %.2f\n", median);
     return 0;
 }

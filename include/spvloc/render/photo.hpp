@@ -186,6 +186,21 @@ class PhotoRenderer {
         base_triangles_ = mesh.triangles.size();
         for (std::size_t t = 0; t < mesh.triangles.size(); ++t)
             surface_.push_back(surface_of(mesh.semantic[t]));
+        // Two rooms sharing a wall each have their own coplanar wall polygon; moving every wall
+        // 2 mm along its normal (into its room) lets each side see its own wall instead of a
+        // per-pixel mix of both. Polygons own their vertices, so each moves once.
+        std::vector<std::uint8_t> moved(mesh.positions.size(), 0);
+        for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
+            if (surface_[t] != Surface::wall || mesh.polygon[t] < 0)
+                continue;
+            const Eigen::Vector3f n =
+                scene.polygons[std::size_t(mesh.polygon[t])].normal.normalized().cast<float>();
+            for (std::uint32_t v : mesh.triangles[t])
+                if (!moved[v]) {
+                    moved[v] = 1;
+                    mesh.positions[v] += 2e-3f * n;
+                }
+        }
         furniture_.clear();
         for (std::size_t o = 0; o < scene.objects.size(); ++o)
             append_box(mesh, scene.objects[o], int(o));
