@@ -154,7 +154,7 @@ class_fractions(std::span<const std::uint8_t> semantic) {
     for (int j = 0; j < columns; ++j) {
         const int c = j * w / columns; // cv2 INTER_NEAREST: floor(j · w / 360)
         const double v = g.depth_m[std::size_t(row) * w + std::size_t(c)];
-        d[std::size_t(j)] = std::clamp(v > 0.0 ? v : 10.0, 0.1, 10.0);
+        d[std::size_t(j)] = std::clamp(v, 0.1, 10.0); // no hit (0) counts as near, as np.clip
         mean += d[std::size_t(j)] / columns;
     }
     std::vector<int> valid;
