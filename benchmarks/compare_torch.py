@@ -185,5 +185,6 @@ def main():
 
 if __name__ == "__main__":
     r = main()
-    with open(os.environ.get("SPVLOC_RATIO_FILE", os.devnull), "w") as f:
-        f.write(f"{r:.4f}\n")
+    if "--config" in sys.argv and sys.argv[sys.argv.index("--config") + 1] == "paper":
+        with open(os.environ.get("SPVLOC_RATIO_FILE", os.devnull), "w") as f:
+            f.write(f"{r:.4f}\n")

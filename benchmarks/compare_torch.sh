@@ -31,5 +31,9 @@ for config in $configs; do
     --panos "$panos" --reps "$reps" --threads "$threads"
   echo
 done
-printf 'ratio: %.2f\n' "$(cat "$ratio_file")"
+if [ -s "$ratio_file" ]; then
+  printf 'ratio: %.2f\n' "$(cat "$ratio_file")"
+else
+  echo "ratio: n/a (the paper configuration was not run)"
+fi
 rm -f "$ratio_file"

@@ -7,6 +7,7 @@
 #include <limits>
 
 #include <spvloc/core/parallel.hpp>
+#include <spvloc/nn/ops/pointwise.hpp>
 #include <spvloc/tensor/view.hpp>
 
 namespace spvloc::nn {
