@@ -148,10 +148,9 @@ def localize(model, query: torch.Tensor, fov: torch.Tensor, grid_m: np.ndarray,
     class-1 anchor probability), take the best, add its Δt. Returns positions (Q,3), log_q (Q,3)
     and the best scores (Q,)."""
     _, feat, _, _ = model.encode_query(query)
-    g = grid_pano_feat.shape[0]
     pos, logq, score = [], [], []
     for i in range(query.shape[0]):
-        c = model.correlate(feat[i:i + 1].expand(g, *feat.shape[1:]), grid_pano_feat)
+        c = model.correlate(feat[i:i + 1], grid_pano_feat)  # one F shared by all panoramas
         cls, _ = model.heads(c["r_star_up"])
         s = cls[..., 1].amax(dim=1)
         j = int(torch.argmax(s))
