@@ -10,6 +10,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <memory>
 #include <optional>
@@ -166,10 +167,15 @@ class SafeTensors {
             Entry e;
             std::uint64_t count = 1;
             for (const auto& d : v["shape"]) {
-                if (!d.is_number_unsigned())
-                    fail("tensor '" + name + "' has a non-integer or negative dimension");
+                if (!d.is_number_unsigned() ||
+                    d.get<std::uint64_t>() >
+                        std::uint64_t(std::numeric_limits<std::int64_t>::max()))
+                    fail("tensor '" + name +
+                         "' has a non-integer, negative or oversized dimension");
                 e.shape.push_back(d.get<std::int64_t>());
-                count *= d.get<std::uint64_t>();
+                if (__builtin_mul_overflow(count, d.get<std::uint64_t>(), &count) ||
+                    count > std::numeric_limits<std::uint64_t>::max() / elem)
+                    fail("tensor '" + name + "' has a shape whose size overflows 64 bits");
             }
             const auto& off = v["data_offsets"];
             if (!off[0].is_number_unsigned() || !off[1].is_number_unsigned())

@@ -56,10 +56,19 @@ big_doc["planeLineMatrix"][0][0] = 1e300
 write("huge_integer.json", json.dumps(big_doc))
 # safetensors whose header claims 2^60 bytes, and one whose tensor shape overflows 64 bits.
 write("huge_header.safetensors", struct.pack("<Q", 1 << 60) + b"{}      ")
-header = json.dumps({"w": {"dtype": "F32", "shape": [1 << 62, 4],
+header = json.dumps({"w": {"dtype": "F32", "shape": [1 << 62],
                            "data_offsets": [0, 0]}}).encode()
 header += b" " * ((8 - len(header) % 8) % 8)
 write("overflow_shape.safetensors", struct.pack("<Q", len(header)) + header)
+# A model file of an unknown architecture and one whose architecture lacks every weight.
+def safetensors(metadata):
+    h = json.dumps({"__metadata__": metadata, "t": {"dtype": "F32", "shape": [1],
+                                                    "data_offsets": [0, 4]}}).encode()
+    h += b" " * ((8 - len(h) % 8) % 8)
+    return struct.pack("<Q", len(h)) + h + struct.pack("<f", 1.0)
+write("unknown_architecture.safetensors", safetensors({"architecture": "alexnet"}))
+write("no_architecture.safetensors", safetensors({}))
+write("mini_without_weights.safetensors", safetensors({"architecture": "mini"}))
 # Images: 0 pixels wide, 1 pixel, 8-bit grayscale, 16-bit grayscale, truncated.
 write("zero_width.png", png(0, 4, 8, 2, [b""] * 4))
 write("one_pixel.png", png(1, 1, 8, 2, [b"\x80\x40\x20"]))
