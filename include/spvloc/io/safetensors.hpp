@@ -64,9 +64,13 @@ class SafeTensors {
     /// outside the data section or overlapping tensors.
     explicit SafeTensors(const std::filesystem::path& path) : path_(path.string()) {
         std::ifstream f(path, std::ios::binary | std::ios::ate);
-        if (!f)
-            throw io_error("safetensors: cannot open '" + path_ + "'");
-        const auto size = std::size_t(f.tellg());
+        if (!f || std::filesystem::is_directory(path))
+            throw io_error("safetensors: cannot open '" + path_ + "'" +
+                           (f ? " (a directory)" : ""));
+        const std::streamoff end = f.tellg();
+        if (end < 0)
+            throw io_error("safetensors: cannot read '" + path_ + "'");
+        const auto size = std::size_t(end);
         f.seekg(0);
         bytes_.reset(new std::byte[std::max<std::size_t>(size, 1)]);
         if (!f.read(reinterpret_cast<char*>(bytes_.get()), std::streamsize(size)))

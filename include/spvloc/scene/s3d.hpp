@@ -87,6 +87,9 @@ class Reader {
         if (!v.is_number_integer() &&
             !(v.is_number() && v.get<double>() == std::floor(v.get<double>())))
             fail(where, "expected an integer");
+        // A float beyond long's range would be undefined behaviour to convert.
+        if (v.is_number_float() && !(std::fabs(v.get<double>()) < 9.2e18))
+            fail(where, "integer out of range");
         return v.get<long>();
     }
     Eigen::Vector3d vec3(const json& v, const std::string& where) const {
@@ -116,7 +119,7 @@ inline json parse_file(const std::filesystem::path& path) {
         throw io_error(path.string() + ": cannot open file");
     try {
         return json::parse(in);
-    } catch (const json::parse_error& e) {
+    } catch (const json::exception& e) { // parse_error, or out_of_range for 1e999
         std::string msg = e.what();
         std::replace(msg.begin(), msg.end(), '\n', ' ');
         throw format_error(path.string() + ": malformed JSON: " + msg);
