@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 /// @file Fuzz target: annotation_3d.json bytes -> Scene -> triangulation -> written JSON, which
-/// must parse again. Only spvloc::error (and malformed JSON) are clean rejections; any other
-/// exception, a crash or a sanitizer report is a finding.
+/// must parse again. Only spvloc::error (and JSON that does not parse) are clean rejections; any
+/// other exception, a crash or a sanitizer report is a finding.
 #include <cstddef>
 #include <cstdint>
 
@@ -15,8 +15,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     nlohmann::json doc;
     try {
         doc = nlohmann::json::parse(data, data + size);
-    } catch (const nlohmann::json::parse_error&) {
-        return 0; // read_annotation turns this into a format_error
+    } catch (const nlohmann::json::exception&) {
+        return 0; // parse_file turns this into a format_error
     }
     Scene scene;
     try {

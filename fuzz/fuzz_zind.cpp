@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: Apache-2.0
 /// @file Fuzz target: zind_data.json bytes -> every floor converted to a Scene -> triangulation.
-/// Only spvloc::error (and malformed JSON) are clean rejections.
+/// Only spvloc::error (and JSON that does not parse) are clean rejections.
 #include <cstddef>
 #include <cstdint>
 
@@ -14,7 +14,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     nlohmann::json doc;
     try {
         doc = nlohmann::json::parse(data, data + size);
-    } catch (const nlohmann::json::parse_error&) {
+    } catch (const nlohmann::json::exception&) {
         return 0;
     }
     try {

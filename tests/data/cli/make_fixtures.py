@@ -52,7 +52,7 @@ inf_doc = json.loads(text)
 inf_doc["junctions"][0]["coordinate"][0] = 1e999  # json.dumps writes Infinity
 write("inf.json", json.dumps(inf_doc).replace("Infinity", "1e999"))
 big_doc = json.loads(text)
-big_doc["planeLineMatrix"][0][0] = 1e300
+big_doc["semantics"][0]["planeID"][0] = 1e300
 write("huge_integer.json", json.dumps(big_doc))
 # safetensors whose header claims 2^60 bytes, and one whose tensor shape overflows 64 bits.
 write("huge_header.safetensors", struct.pack("<Q", 1 << 60) + b"{}      ")
