@@ -14,6 +14,7 @@
 #include <functional>
 #include <map>
 #include <optional>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -23,6 +24,7 @@
 #include <spvloc/io/safetensors.hpp>
 #include <spvloc/localize/grid.hpp>
 #include <spvloc/nn/network.hpp>
+#include <spvloc/render/raycaster.hpp>
 #include <spvloc/render/scene_renderer.hpp>
 #include <spvloc/scene/scene.hpp>
 #include <spvloc/tensor/tensor.hpp>
