@@ -37,7 +37,8 @@ const spvloc::cli::Registrar registrar{
              rooms.push_back({{"id", scene.rooms[r].id},
                               {"type", scene.rooms[r].type},
                               {"floor_area_m2", a},
-                              {"planes", scene.rooms[r].polygon_indices.size()}});
+                              {"planes", scene.rooms[r].polygon_indices.size()},
+                              {"floor_vertices", scene.rooms[r].floor_xy.size()}});
          }
          const std::size_t triangles = home_mesh(scene, MeshKind::clipped).triangles.size();
          const Bounds b = scene_bounds(scene);

@@ -331,7 +331,7 @@ inline std::vector<FurnitureKind> furniture_for(const std::string& type) {
     // --- Floor plan: leaves of a guillotine split, optional corridor strip.
     const bool corridor = target >= 4 && rng.chance(0.6);
     const bool cut_corner = target >= 2 && rng.chance(0.5);
-    const int merges = target >= 3 ? rng.integer(0, std::min(2, target / 3)) : 0;
+    const int merges = target >= 2 ? rng.integer(0, std::max(1, std::min(3, target / 3))) : 0;
     const int leaves_needed = target - (corridor ? 1 : 0) + merges + (cut_corner ? 1 : 0);
     const double area = std::max(1, leaves_needed) * rng.uniform(9.0, 17.0);
     const double aspect = rng.uniform(1.0, 1.8);
@@ -436,7 +436,13 @@ inline std::vector<FurnitureKind> furniture_for(const std::string& type) {
     }
     // Merge adjacent leaves into one room (L-shaped and other orthogonal outlines).
     std::vector<WallPlan> scratch;
-    for (int m = 0; m < merges; ++m) {
+    auto present = [&] {
+        std::vector<int> owners(grid.owner);
+        std::sort(owners.begin(), owners.end());
+        owners.erase(std::unique(owners.begin(), owners.end()), owners.end());
+        return int(owners.size()) - (owners.front() < 0 ? 1 : 0);
+    };
+    for (int m = 0; m < merges || present() > target; ++m) {
         std::vector<std::pair<int, int>> pairs;
         for (int j = 0; j < grid.ny(); ++j)
             for (int i = 0; i < grid.nx(); ++i) {
@@ -448,16 +454,23 @@ inline std::vector<FurnitureKind> furniture_for(const std::string& type) {
         std::sort(pairs.begin(), pairs.end());
         pairs.erase(std::unique(pairs.begin(), pairs.end()), pairs.end());
         rng.shuffle(pairs);
-        for (const auto& [a, b] : pairs) {
-            Grid trial = grid;
-            for (auto& v : trial.owner)
-                if (v == b)
-                    v = a;
-            if (trace_room(trial, a, scratch)) {
-                grid = trial;
-                break;
+        // Prefer merges that give a non-rectangular outline (L, T, U, steps); any valid merge
+        // otherwise, so that the room count stays on target.
+        bool merged = false;
+        for (int pass = 0; pass < 2 && !merged; ++pass)
+            for (const auto& [a, b] : pairs) {
+                Grid trial = grid;
+                for (auto& v : trial.owner)
+                    if (v == b)
+                        v = a;
+                if (trace_room(trial, a, scratch) && (pass == 1 || scratch.size() > 4)) {
+                    grid = trial;
+                    merged = true;
+                    break;
+                }
             }
-        }
+        if (!merged)
+            break;
     }
     // Compact room indices.
     std::vector<int> leaf_room(std::size_t(leaf_count), -1);
