@@ -1,0 +1,166 @@
+// SPDX-License-Identifier: Apache-2.0
+/// @file `spvloc eval`: localizes every query of a test set with a model and prints the paper's
+/// Table 1 columns (6-D and 2-D), the top-3 recall, a chance level and timings; `--json` writes
+/// the report (see localize/evaluation.hpp).
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <spvloc/core/parallel.hpp>
+#include <spvloc/io/safetensors.hpp>
+#include <spvloc/localize.hpp>
+#include <spvloc/localize/evaluation.hpp>
+#include <spvloc/nn/config.hpp>
+#include <spvloc/scene/s3d.hpp>
+
+#include "cli.hpp"
+
+namespace {
+
+using spvloc::cli::Args;
+using spvloc::cli::usage_error;
+namespace fs = std::filesystem;
+namespace loc = spvloc::localize;
+
+/// The real localizer as an EvaluationBackend: per scene it reads the folder, renders and
+/// encodes the grid's reference panoramas and builds a Localizer; per query it returns the
+/// top-n poses, the first one refined when refinement is on.
+template <spvloc::nn::NetworkConfig Config> class NetworkBackend {
+  public:
+    NetworkBackend(const spvloc::io::SafeTensors& weights, const loc::GridSpec& grid,
+                   const loc::LocalizeOptions& options)
+        : weights_(&weights), fingerprint_(loc::model_fingerprint(weights)), grid_(grid),
+          options_(options), encoder_(weights) {}
+
+    std::vector<Eigen::Vector3d> prepare(const fs::path& folder) {
+        localizer_.reset();
+        renderer_.reset();
+        scene_ = spvloc::scene::read_scene(folder);
+        renderer_ = std::make_unique<spvloc::render::SceneRenderer>(*scene_);
+        refs_ = loc::prepare(*scene_, *renderer_, encoder_, grid_, fingerprint_);
+        refs_.scene_path = folder.string();
+        if (refs_.size() == 0)
+            throw spvloc::config_error(folder.string() + ": the " +
+                                       std::string(loc::grid_scheme_name(grid_.scheme)) +
+                                       " grid has no reference position on a room floor");
+        localizer_ = std::make_unique<loc::Localizer<Config>>(*weights_, refs_, renderer_.get());
+        return refs_.positions_m;
+    }
+
+    std::vector<spvloc::geometry::Pose> localize(const spvloc::io::Image& image, double fov_rad) {
+        const loc::LocalizeResult r = localizer_->localize(image, fov_rad, options_);
+        std::vector<spvloc::geometry::Pose> poses;
+        for (const loc::Candidate& c : r.candidates)
+            poses.push_back(c.pose);
+        poses.front() = r.pose; // the refined estimate replaces the initial top-1
+        return poses;
+    }
+
+  private:
+    const spvloc::io::SafeTensors* weights_;
+    std::string fingerprint_;
+    loc::GridSpec grid_;
+    loc::LocalizeOptions options_;
+    spvloc::nn::SpvlocNetwork<Config> encoder_; ///< encodes the reference panoramas
+    std::optional<spvloc::scene::Scene> scene_;
+    std::unique_ptr<spvloc::render::SceneRenderer> renderer_;
+    loc::ReferenceSet refs_;
+    std::unique_ptr<loc::Localizer<Config>> localizer_;
+};
+
+template <spvloc::nn::NetworkConfig Config>
+loc::EvaluationReport evaluate(const loc::TestSet& set, const spvloc::io::SafeTensors& weights,
+                               const loc::GridSpec& grid, const loc::LocalizeOptions& options,
+                               const loc::EvaluationOptions& eval_options) {
+    NetworkBackend<Config> backend(weights, grid, options);
+    return loc::evaluate_test_set(set, backend, eval_options);
+}
+
+int run(const Args& args) {
+    args.allow_only({"testset", "model", "grid", "grid-step", "height", "refine", "top", "json",
+                     "threads", "chance-seed", "limit", "help"});
+    loc::GridOverrides overrides;
+    if (args.has("grid"))
+        overrides.scheme = loc::parse_grid_scheme(args.str("grid"));
+    if (args.has("grid-step"))
+        overrides.step_m = args.number("grid-step");
+    if (args.has("height"))
+        overrides.height_m = args.number("height");
+    const loc::GridSpec grid = loc::apply_overrides(loc::reference_grid, overrides);
+    loc::LocalizeOptions options;
+    options.viewport_box = false;
+    options.top_n = int(args.integer("top", 3));
+    options.refine_iterations = int(args.integer("refine", 0));
+    if (options.top_n < 1)
+        throw usage_error("--top must be at least 1");
+    if (options.refine_iterations < 0)
+        throw usage_error("--refine must be at least 0");
+    const long threads = args.integer("threads", 0);
+    if (threads < 0)
+        throw usage_error("--threads must be at least 0 (0: all cores)");
+    spvloc::set_thread_count(int(threads));
+    const long chance_seed = args.integer("chance-seed", 0);
+    if (chance_seed < 0)
+        throw usage_error("--chance-seed must be non-negative");
+    const long limit = args.integer("limit", 0);
+    if (limit < 0)
+        throw usage_error("--limit must be at least 0 (0: every query)");
+
+    const std::string model = args.str("model");
+    loc::TestSet set = loc::read_test_set(args.str("testset"));
+    if (limit > 0 && std::size_t(limit) < set.queries.size())
+        set.queries.resize(std::size_t(limit));
+    const spvloc::io::SafeTensors weights(model);
+    const std::string arch = weights.metadata("architecture").value_or("");
+
+    loc::EvaluationOptions eval_options;
+    eval_options.chance_seed = std::uint64_t(chance_seed);
+    std::size_t last_percent = 0;
+    eval_options.progress = [&](std::size_t done, std::size_t total) {
+        const std::size_t percent = 100 * done / total;
+        if (percent / 10 != last_percent / 10 || done == total) {
+            std::fprintf(stderr, "eval: %zu/%zu queries\n", done, total);
+            last_percent = percent;
+        }
+    };
+    std::fprintf(stderr,
+                 "eval: %zu queries, model %s (%s), %s grid %.2f m at z %.2f m, top %d, "
+                 "refine %d\n",
+                 set.queries.size(), model.c_str(), arch.c_str(),
+                 std::string(loc::grid_scheme_name(grid.scheme)).c_str(), grid.step_mm * 1e-3,
+                 grid.height_mm * 1e-3, options.top_n, options.refine_iterations);
+    loc::EvaluationReport report;
+    if (arch == spvloc::nn::MiniConfig::name)
+        report = evaluate<spvloc::nn::MiniConfig>(set, weights, grid, options, eval_options);
+    else if (arch == spvloc::nn::PaperConfig::name)
+        report = evaluate<spvloc::nn::PaperConfig>(set, weights, grid, options, eval_options);
+    else if (arch == spvloc::nn::ResNet18Config::name)
+        report = evaluate<spvloc::nn::ResNet18Config>(set, weights, grid, options, eval_options);
+    else
+        throw spvloc::config_error(model + ": metadata 'architecture' is '" + arch +
+                                   "', expected mini, paper or resnet18");
+    std::printf("%s", loc::format_report(report).c_str());
+    if (args.has("json")) {
+        const std::string path = args.str("json");
+        std::ofstream out(path);
+        out << loc::report_json(report).dump(2) << '\n';
+        if (!out)
+            throw spvloc::io_error(path + ": cannot write the JSON report");
+    }
+    return 0;
+}
+
+const spvloc::cli::Registrar registrar{
+    "eval",
+    {"eval --testset DIR --model M.safetensors [--grid global|rooms] [--grid-step M] "
+     "[--height M] [--refine K] [--top N] [--json OUT] [--threads N] [--chance-seed N] "
+     "[--limit N]",
+     "localize every query of a test set; recalls, medians, chance level, timing",
+     {"help"},
+     run}};
+
+} // namespace
