@@ -15,7 +15,8 @@ configs="${CONFIGS:-mini paper}"
 cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=Release -DSPVLOC_BUILD_BENCHMARKS=ON \
   -DSPVLOC_BUILD_TESTS=OFF -DSPVLOC_BUILD_TOOLS=OFF -DSPVLOC_BUILD_EXAMPLES=OFF \
   -DSPVLOC_INSTALL=OFF >/dev/null
-cmake --build "$build" -j2 --target spvloc_bench_nn >/dev/null
+cmake --build "$build" -j2 --target spvloc_bench_nn >"$build/bench_nn_build.log" 2>&1 ||
+  { tail -40 "$build/bench_nn_build.log"; exit 1; }
 data="$build/parity"
 mkdir -p "$data"
 unset OPENBLAS_CORETYPE  # let OpenBLAS pick its AVX-512 kernels (machine-baselines.md section 2)
