@@ -2,4 +2,5 @@
 /// @file Umbrella header of the io module.
 #pragma once
 
+#include <spvloc/io/csv.hpp>
 #include <spvloc/io/safetensors.hpp>

@@ -3,8 +3,10 @@
 /// cache files, the Localizer and the result picture.
 #pragma once
 
+#include <spvloc/localize/evaluation.hpp>
 #include <spvloc/localize/grid.hpp>
 #include <spvloc/localize/localizer.hpp>
 #include <spvloc/localize/preprocess.hpp>
 #include <spvloc/localize/reference_set.hpp>
+#include <spvloc/localize/testset.hpp>
 #include <spvloc/localize/visualize.hpp>
