@@ -62,6 +62,32 @@ TEST_SUITE("scene") {
             CHECK(mesh_area_m2(meshes.clipped) == doctest::Approx(expected_clipped).epsilon(1e-5));
             CHECK(mesh_area_m2(meshes.unclipped) ==
                   doctest::Approx(expected_unclipped).epsilon(1e-5));
+            // Per room: holes cut out, door/window holes filled back, open passages left open.
+            for (std::size_t r = 0; r < scene.rooms.size(); ++r) {
+                double cut = 0, whole = 0;
+                int open = 0, filled_tris = 0;
+                for (int pi : scene.rooms[r].polygon_indices) {
+                    const Polygon& poly = scene.polygons[std::size_t(pi)];
+                    whole += polygon_area_m2(poly, false);
+                    cut += polygon_area_m2(poly, true);
+                    for (std::size_t h = 0; h < poly.holes.size(); ++h)
+                        if (poly.hole_fill[h] >= 0)
+                            cut += loop_area_m2(poly.holes[h]);
+                        else
+                            ++open;
+                }
+                const TriangleMesh room = room_mesh(scene, int(r), MeshKind::clipped);
+                for (std::size_t t = 0; t < room.triangles.size(); ++t) {
+                    CHECK(room.room[t] == int(r));
+                    filled_tris += room.semantic[t] == SemanticClass::door ||
+                                   room.semantic[t] == SemanticClass::window;
+                }
+                CHECK(mesh_area_m2(room) == doctest::Approx(cut).epsilon(1e-5));
+                CHECK(mesh_area_m2(room_mesh(scene, int(r), MeshKind::unclipped)) ==
+                      doctest::Approx(whole).epsilon(1e-5));
+                if (open == 0)
+                    CHECK(cut == doctest::Approx(whole).epsilon(1e-9));
+            }
         }
     }
 }
