@@ -3,12 +3,15 @@
 /// reference cache round trip and its refusal of mismatches, pose composition with a pose head
 /// of known output, refinement bookkeeping, and shapes/plumbing with random mini weights.
 #include <filesystem>
+#include <fstream>
 
 #include <doctest/doctest.h>
 
 #include <spvloc/geometry/query_rotation.hpp>
+#include <spvloc/io/image.hpp>
 #include <spvloc/localize.hpp>
 #include <spvloc/render/photo.hpp>
+#include <spvloc/scene/s3d.hpp>
 #include <spvloc/scene/synth.hpp>
 
 #include "localize/synthetic_weights.hpp"
@@ -201,4 +204,27 @@ TEST_CASE("random mini weights: shapes, viewport outputs and input errors") {
     localize::ReferenceSet other = refs;
     other.architecture = "paper";
     CHECK_THROWS_AS(localize::Localizer<Mini>(w, other), config_error);
+}
+
+TEST_CASE("CLI fixtures: weights, a home, a home without floors and query photos") {
+    // Used by the localize_cli_* tests of tests/localize/tests.cmake.
+    const auto dir = std::filesystem::path(SPVLOC_TEST_OUTPUT_DIR) / "localize_cli";
+    std::filesystem::create_directories(dir / "queries");
+    mini_weights().write(dir / "mini_a.safetensors");
+    testing::random_weights<Mini>(4).write(dir / "mini_b.safetensors");
+    const Home home(5);
+    scene::write_scene(home.scene, dir / "home");
+    const Eigen::Vector3d at = home.scene.panoramas.front().position_m;
+    io::write_image((dir / "query.png").string(), photo(home, at, 128));
+    io::write_image((dir / "queries" / "a.png").string(), photo(home, at, 100));
+    io::write_image((dir / "queries" / "b.jpg").string(),
+                    photo(home, at + Eigen::Vector3d(0.2, 0, 0), 90));
+    std::ofstream(dir / "empty.png").close();
+    scene::SceneBuilder b;
+    const int w = b.add_wall({0, 0}, {3, 0}, 2.5);
+    const int c =
+        b.add_horizontal(scene::SemanticClass::ceiling, {{0, 0}, {3, 0}, {3, 3}, {0, 3}}, 2.5);
+    b.add_room(1, "room", {w, c});
+    scene::write_scene(b.scene(), dir / "no_floor");
+    CHECK(std::filesystem::exists(dir / "no_floor" / "annotation_3d.json"));
 }

@@ -1,0 +1,38 @@
+# CLI checks of prepare/localize (binary from the spvloc_cli target). The doctest case "CLI
+# fixtures" writes random mini weights, a home, a home without floors and query photos.
+if(SPVLOC_BUILD_TOOLS)
+  set(loc_cli ${SPVLOC_TEST_OUTPUT_DIR}/localize_cli)
+  set(spvloc_bin $<TARGET_FILE:spvloc_cli>)
+  add_test(NAME localize_cli_fixtures COMMAND ${target} "--test-case=CLI fixtures*")
+  set_tests_properties(localize_cli_fixtures PROPERTIES FIXTURES_SETUP localize_cli_data)
+  add_test(NAME localize_cli_prepare COMMAND ${spvloc_bin} prepare ${loc_cli}/home
+           --model ${loc_cli}/mini_a.safetensors --grid rooms --out ${loc_cli}/cache_a.safetensors)
+  set_tests_properties(localize_cli_prepare PROPERTIES FIXTURES_REQUIRED localize_cli_data
+    FIXTURES_SETUP localize_cli_cache PASS_REGULAR_EXPRESSION "[0-9]+ reference panoramas \\(rooms grid")
+  # name | pass regex | ^-separated arguments after `spvloc localize` (or `spvloc prepare ...`)
+  set(loc_cases
+    "json_from_cache|\"candidates\": ..*\"position_m\": ..*\"quaternion_wxyz\": ..*\"score\":.*\"reference_index\":.*\"timing_ms\"|--cache^${loc_cli}/cache_a.safetensors^--model^${loc_cli}/mini_a.safetensors^--image^${loc_cli}/query.png^--fov^90^--json"
+    "scene_refine_viz|wrote .*viz.png|--scene^${loc_cli}/home^--model^${loc_cli}/mini_a.safetensors^--image^${loc_cli}/query.png^--fov^70^--grid^rooms^--refine^2^--top^2^--viz^${loc_cli}/viz.png^--gt^1,1,1.4,30"
+    "batch_folder|\"image\":\".*a.png\".*\n.*\"image\":\".*b.jpg\"|--cache^${loc_cli}/cache_a.safetensors^--model^${loc_cli}/mini_a.safetensors^--images^${loc_cli}/queries^--fov^60^--json"
+    "unreadable_image|error: .*missing.png: cannot read image|--cache^${loc_cli}/cache_a.safetensors^--model^${loc_cli}/mini_a.safetensors^--image^${loc_cli}/missing.png^--fov^90"
+    "empty_image|error: .*empty.png: cannot read image|--cache^${loc_cli}/cache_a.safetensors^--model^${loc_cli}/mini_a.safetensors^--image^${loc_cli}/empty.png^--fov^90"
+    "fov_missing|missing required option --fov|--cache^${loc_cli}/cache_a.safetensors^--model^${loc_cli}/mini_a.safetensors^--image^${loc_cli}/query.png"
+    "fov_out_of_range|--fov 180.0+ must lie in \\(0, 180\\)|--cache^${loc_cli}/cache_a.safetensors^--model^${loc_cli}/mini_a.safetensors^--image^${loc_cli}/query.png^--fov^180"
+    "cache_other_model|error: reference cache .*does not match: model fingerprint|--cache^${loc_cli}/cache_a.safetensors^--model^${loc_cli}/mini_b.safetensors^--image^${loc_cli}/query.png^--fov^90"
+    "scene_and_cache|give exactly one of --scene SCENE or --cache CACHE|--model^${loc_cli}/mini_a.safetensors^--image^${loc_cli}/query.png^--fov^90"
+    "prepare_no_floor|error: .*no room with a floor|prepare^${loc_cli}/no_floor^--model^${loc_cli}/mini_a.safetensors^--out^${loc_cli}/nf.safetensors")
+  foreach(case IN LISTS loc_cases)
+    string(REPLACE "|" ";" parts "${case}")
+    string(REPLACE "^" ";" parts "${parts}")
+    list(GET parts 0 name)
+    list(GET parts 1 regex)
+    list(SUBLIST parts 2 -1 cli_args)
+    list(GET cli_args 0 first)
+    if(NOT first STREQUAL "prepare")
+      list(PREPEND cli_args localize)
+    endif()
+    add_test(NAME localize_cli_${name} COMMAND ${spvloc_bin} ${cli_args})
+    set_tests_properties(localize_cli_${name} PROPERTIES
+      FIXTURES_REQUIRED "localize_cli_data;localize_cli_cache" PASS_REGULAR_EXPRESSION "${regex}")
+  endforeach()
+endif()
