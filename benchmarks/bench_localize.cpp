@@ -1,0 +1,101 @@
+// SPDX-License-Identifier: Apache-2.0
+/// @file Localization benchmarks (Google Benchmark): reference preparation per home (render +
+/// encode, per reference and total) and one query against 10/20/40/80 references, for the
+/// mini and paper configurations. Weights are seeded random (timing does not depend on them).
+#include <cstdlib>
+#include <filesystem>
+#include <string>
+
+#include <benchmark/benchmark.h>
+
+#include <spvloc/geometry/query_rotation.hpp>
+#include <spvloc/localize.hpp>
+#include <spvloc/render/photo.hpp>
+#include <spvloc/scene/synth.hpp>
+
+#include "localize/synthetic_weights.hpp"
+
+namespace {
+
+using namespace spvloc;
+
+struct Fixture {
+    scene::Scene home = scene::generate_home(7);
+    render::SceneRenderer renderer{home};
+    geometry::ImageU8 photo = render::PhotoRenderer(home).perspective(
+        geometry::query_pose(home.panoramas.front().position_m, {0.7, 0.0, 0.0}),
+        geometry::PinholeCamera::from_fov(pi / 2, 320, 320));
+};
+
+const Fixture& fixture() {
+    static const Fixture f;
+    return f;
+}
+
+template <class Config> const testing::SyntheticWeights& weights() {
+    static const testing::SyntheticWeights w = testing::random_weights<Config>(1);
+    return w;
+}
+
+/// Render + encode of every reference of the home's global grid (1.2 m).
+template <class Config> void BM_prepare(benchmark::State& state) {
+    const Fixture& f = fixture();
+    nn::SpvlocNetwork<Config> net(weights<Config>(), 8);
+    localize::PrepareTiming t{};
+    int refs = 0;
+    for (auto _ : state) {
+        const auto r =
+            localize::prepare(f.home, f.renderer, net, localize::reference_grid, "", {}, &t);
+        refs = r.size();
+        benchmark::DoNotOptimize(r.features.data());
+    }
+    state.counters["references"] = refs;
+    state.counters["render_ms_per_ref"] = t.render_ms / refs;
+    state.counters["encode_ms_per_ref"] = t.encode_ms / refs;
+}
+
+/// One query (320×320 photo) against P references (the home's references, repeated to P).
+template <class Config> void BM_localize(benchmark::State& state) {
+    const Fixture& f = fixture();
+    const int p = int(state.range(0));
+    nn::SpvlocNetwork<Config> net(weights<Config>(), 8);
+    const auto base = localize::prepare(f.home, f.renderer, net, localize::reference_grid, "");
+    localize::ReferenceSet refs = base;
+    refs.positions_m.clear();
+    refs.rooms.clear();
+    refs.features.resize(nn::SpvlocNetwork<Config>::pano_feature_shape(p));
+    const std::size_t chw = base.features.size() / std::size_t(base.size());
+    for (int i = 0; i < p; ++i) {
+        const int k = i % base.size();
+        refs.positions_m.push_back(base.positions_m[std::size_t(k)]);
+        refs.rooms.push_back(base.rooms[std::size_t(k)]);
+        std::copy_n(base.features.data() + std::size_t(k) * chw, chw,
+                    refs.features.data() + std::size_t(i) * chw);
+    }
+    localize::Localizer<Config> loc(weights<Config>(), refs, &f.renderer);
+    localize::LocalizeResult r;
+    for (auto _ : state)
+        r = loc.localize(f.photo, pi / 2);
+    state.counters["encode_ms"] = r.timing.encode_ms;
+    state.counters["score_ms"] = r.timing.score_ms;
+    state.counters["pose_ms"] = r.timing.pose_ms;
+}
+
+BENCHMARK(BM_prepare<nn::MiniConfig>)->Unit(benchmark::kMillisecond)->Iterations(3);
+BENCHMARK(BM_localize<nn::MiniConfig>)
+    ->Arg(10)
+    ->Arg(20)
+    ->Arg(40)
+    ->Arg(80)
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(5);
+BENCHMARK(BM_prepare<nn::PaperConfig>)->Unit(benchmark::kMillisecond)->Iterations(1);
+BENCHMARK(BM_localize<nn::PaperConfig>)
+    ->Arg(10)
+    ->Arg(20)
+    ->Arg(40)
+    ->Arg(80)
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(2);
+
+} // namespace
