@@ -7,8 +7,11 @@
 #include <cstdint>
 #include <cstdio>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <unistd.h>
+
+#include <nlohmann/json.hpp>
 
 namespace spvloc::fuzz {
 
@@ -26,6 +29,16 @@ inline std::filesystem::path scratch_file(const std::uint8_t* data, std::size_t 
     }
     std::fclose(f);
     return path;
+}
+
+/// Parses the fuzzer's bytes as JSON without exceptions (nullopt when they are not JSON, which
+/// the readers turn into a format_error). With clang's fuzzer runtime an out_of_range thrown by
+/// nlohmann's parser for an overflowing number ("11e308") escaped its handler and terminated.
+inline std::optional<nlohmann::json> parse_json(const std::uint8_t* data, std::size_t size) {
+    nlohmann::json doc = nlohmann::json::parse(data, data + size, nullptr, false);
+    if (doc.is_discarded())
+        return std::nullopt;
+    return doc;
 }
 
 } // namespace spvloc::fuzz

@@ -10,14 +10,14 @@
 #include <spvloc/scene/s3d.hpp>
 #include <spvloc/scene/triangulate.hpp>
 
+#include "fuzz_common.hpp"
+
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
     using namespace spvloc::scene;
-    nlohmann::json doc;
-    try {
-        doc = nlohmann::json::parse(data, data + size);
-    } catch (const nlohmann::json::exception&) {
-        return 0; // parse_file turns this into a format_error
-    }
+    const auto parsed = spvloc::fuzz::parse_json(data, size);
+    if (!parsed)
+        return 0; // the readers turn this into a format_error
+    const nlohmann::json& doc = *parsed;
     Scene scene;
     try {
         scene = parse_annotation(doc, "fuzz.json");

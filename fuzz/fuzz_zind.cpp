@@ -9,14 +9,14 @@
 #include <spvloc/scene/triangulate.hpp>
 #include <spvloc/scene/zind.hpp>
 
+#include "fuzz_common.hpp"
+
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
     using namespace spvloc::scene;
-    nlohmann::json doc;
-    try {
-        doc = nlohmann::json::parse(data, data + size);
-    } catch (const nlohmann::json::exception&) {
-        return 0;
-    }
+    const auto parsed = spvloc::fuzz::parse_json(data, size);
+    if (!parsed)
+        return 0; // the readers turn this into a format_error
+    const nlohmann::json& doc = *parsed;
     try {
         for (const std::string& floor : zind_floor_names(doc, "zind_data.json")) {
             const ZindFloor converted = convert_zind_floor(doc, "zind_data.json", floor);

@@ -6,7 +6,9 @@
 # from the committed seeds fuzz/corpus/TARGET plus the corpus grown by earlier runs
 # (build-fuzz/corpus/TARGET). A crash, leak, timeout (>10 s per input) or sanitizer report
 # fails the run; the input is saved to build-fuzz/artifacts/TARGET/.
-# Environment: SPVLOC_FUZZ_BUILD (build dir, default build-fuzz), SPVLOC_FUZZ_JOBS (default nproc).
+# Environment: SPVLOC_FUZZ_BUILD (build dir, default build-fuzz), SPVLOC_FUZZ_JOBS (default nproc),
+# SPVLOC_FUZZ_RUNS (run exactly that many inputs from SPVLOC_FUZZ_SEED, default 1, instead of
+# SECONDS: reproducible; SECONDS x 10 stays a time limit).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 targets=(s3d zind safetensors reference_cache image csv)
@@ -45,7 +47,12 @@ run_one() {
       return 1
     fi
   fi
-  if ! "$bin" "${common[@]}" -max_total_time="$seconds" -print_final_stats=1 \
+  local budget=(-max_total_time="$seconds")
+  # A fixed seed and input count make the run reproducible: what passed here passes in CI.
+  if [[ -n "${SPVLOC_FUZZ_RUNS:-}" ]]; then
+    budget=(-runs="$SPVLOC_FUZZ_RUNS" -seed="${SPVLOC_FUZZ_SEED:-1}" -max_total_time=$((seconds * 10)))
+  fi
+  if ! "$bin" "${common[@]}" "${budget[@]}" -print_final_stats=1 \
     "$build/corpus/$t" "fuzz/corpus/$t" >"$log" 2>&1; then
     echo "fuzz $t: FAILED, input saved in $build/artifacts/$t/ (see $log):"
     grep -m3 -E "ERROR|runtime error|what\(\)" "$log" | sed 's/^/  /'
@@ -55,7 +62,7 @@ run_one() {
   execs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log")
   rate=$(sed -n 's/^stat::average_exec_per_sec: *//p' "$log")
   corpus=$(find "$build/corpus/$t" "fuzz/corpus/$t" -type f | wc -l)
-  echo "fuzz $t: ${execs} inputs in ${seconds} s (${rate}/s), corpus ${corpus} files, no findings"
+  echo "fuzz $t: ${execs} inputs (${rate}/s), corpus ${corpus} files, no findings"
 }
 export -f run_one
 export build seconds

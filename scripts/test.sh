@@ -7,7 +7,10 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 ./scripts/install-deps.sh
 ./scripts/build.sh
-if [[ "${SPVLOC_SKIP_FUZZ:-0}" != 1 ]]; then ./scripts/fuzz.sh all "${SPVLOC_FUZZ_SECONDS:-20}"; fi
+# The fuzz smoke runs a fixed number of inputs from a fixed seed, so it is reproducible.
+if [[ "${SPVLOC_SKIP_FUZZ:-0}" != 1 ]]; then
+  SPVLOC_FUZZ_RUNS=${SPVLOC_FUZZ_RUNS:-20000} ./scripts/fuzz.sh all "${SPVLOC_FUZZ_SECONDS:-20}"
+fi
 if [[ "${SPVLOC_SKIP_SANITIZE:-0}" != 1 ]]; then ./scripts/sanitize.sh; fi
 cd build
 ctest --output-on-failure -j"$(nproc)"

@@ -5,8 +5,11 @@
 /// stb's implementation is compiled into Debian's libstb; this header only declares its API.
 #pragma once
 
+#include <algorithm>
 #include <cctype>
 #include <cstdint>
+#include <fstream>
+#include <iterator>
 #include <string>
 #include <vector>
 
@@ -34,8 +37,26 @@ using Image = geometry::ImageU8;
     return img;
 }
 
+/// Throws format_error when a PNG file declares a chunk longer than the bytes that follow it:
+/// stb would first allocate the declared size (up to 4 GB) and only then notice the truncation.
+inline void check_png_chunks(const std::string& path) {
+    std::ifstream in(path, std::ios::binary);
+    std::vector<unsigned char> bytes((std::istreambuf_iterator<char>(in)), {});
+    static constexpr unsigned char signature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+    if (bytes.size() < 8 || !std::equal(signature, signature + 8, bytes.begin()))
+        return;
+    for (std::size_t at = 8; at + 8 <= bytes.size();) {
+        const std::uint64_t length = (std::uint64_t(bytes[at]) << 24) | (bytes[at + 1] << 16) |
+                                     (bytes[at + 2] << 8) | bytes[at + 3];
+        if (at + 12 + length > bytes.size())
+            throw format_error(path + ": PNG chunk at byte " + std::to_string(at) + " declares " +
+                               std::to_string(length) + " bytes, more than the file holds");
+        at += 12 + length;
+    }
+}
+
 /// Decodes a PNG/JPG/BMP/... file to 8-bit RGB. Throws io_error naming the file when it cannot
-/// be read or decoded, and format_error when it has no pixels.
+/// be read or decoded, and format_error when it has no pixels or a PNG chunk is truncated.
 [[nodiscard]] inline Image read_image_rgb(const std::string& path) {
     int w = 0, h = 0, c = 0;
     if (!stbi_info(path.c_str(), &w, &h, &c)) {
@@ -45,6 +66,7 @@ using Image = geometry::ImageU8;
     if (w <= 0 || h <= 0)
         throw format_error(path + ": image has no pixels (" + std::to_string(h) + "x" +
                            std::to_string(w) + ")");
+    check_png_chunks(path);
     // stbi_load converts 16-bit to 8-bit and any channel count to the requested 3.
     unsigned char* data = stbi_load(path.c_str(), &w, &h, &c, 3);
     if (!data) {
