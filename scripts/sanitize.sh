@@ -1,18 +1,21 @@
 #!/usr/bin/env bash
-# Builds the test suite and the CLI with AddressSanitizer + UndefinedBehaviorSanitizer
-# (SPVLOC_SANITIZE=ON, RelWithDebInfo) into build-sanitize/ and runs ctest there on the modules
-# where memory errors matter most: every module's doctest executable except nn, whose paper and
-# ResNet-18 parity runs are too slow under ASan (nn runs its mini-config cases only), plus the
-# CLI bad-input table. Extra args go to ctest. Environment: SPVLOC_SANITIZE_BUILD (build dir).
-# (Other tests a module adds, e.g. scene_cli_*, are covered by the table and not rerun here.)
+# Builds the doctest suites of the modules with raw-memory code (buffers, BVH, kernels) with
+# AddressSanitizer + UndefinedBehaviorSanitizer (SPVLOC_SANITIZE=ON, -O1 -g1: ASan's recommended
+# level, and 3x faster to compile than -O2 -g) into build-sanitize/ and runs them: core, tensor,
+# geometry, scene, io, render, and nn's ops and mini-configuration cases (its paper and
+# ResNet-18 parity runs take minutes under ASan). localize and the CLI are left to the Release
+# suite and the parsers to the fuzzers (scripts/fuzz.sh, also ASan + UBSan): their TUs are the
+# heaviest to compile and kept CI over its 30-minute budget. Extra args go to ctest.
+# Environment: SPVLOC_SANITIZE_BUILD (build dir), SPVLOC_SANITIZE_MODULES (module list).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 build=${SPVLOC_SANITIZE_BUILD:-build-sanitize}
-modules=(core tensor geometry scene io render localize cli nn)
-cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSPVLOC_SANITIZE=ON \
+read -r -a modules <<<"${SPVLOC_SANITIZE_MODULES:-core tensor geometry scene io render nn}"
+cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1 -DNDEBUG" \
+  -DSPVLOC_SANITIZE=ON \
   -DSPVLOC_BUILD_EXAMPLES=OFF -DSPVLOC_BUILD_PYTHON=OFF >/dev/null
 available=$(cmake --build "$build" --target help | sed -n 's/^\.\.\. \(spvloc_tests_[a-z_]*\).*/\1/p')
-targets=(spvloc_cli) tests=()
+targets=() tests=()
 for m in "${modules[@]}"; do
   if grep -qx "spvloc_tests_$m" <<<"$available"; then
     targets+=("spvloc_tests_$m")

@@ -29,7 +29,7 @@ train:
   threads: 2
   augment: true
   log_every: 20
-  val_every: 1000
+  val_every: 500
   ckpt_every: 250
   decoder_loss: true
   prefetch: true              # synthesise batch n+1 in a thread while batch n trains

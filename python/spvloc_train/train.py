@@ -396,6 +396,7 @@ def main(argv=None):
     ap.add_argument("--resume", action="store_true", help="continue from OUT/last.pt")
     ap.add_argument("--steps", type=int,
                     help="override train.steps (on --resume the LR milestones follow it)")
+    ap.add_argument("--threads", type=int, help="override train.threads (torch intra-op threads)")
     args = ap.parse_args(argv)
     if args.resume and os.path.exists(os.path.join(args.out, "config.yaml")):
         cfg = load_config(os.path.join(args.out, "config.yaml"))
@@ -403,6 +404,8 @@ def main(argv=None):
         cfg = load_config(args.config)
     if args.steps is not None:
         cfg["train"]["steps"] = args.steps
+    if args.threads is not None:
+        cfg["train"]["threads"] = args.threads
     train(cfg, args.out, resume=args.resume)
 
 

@@ -100,6 +100,11 @@ template <class Config> void run_parity() {
     std::vector<float> scores(std::size_t(feats.shape4().n));
     net.score(q, as_view(get("pano_feat")), scores);
     check_stage(name, "score", scores, get("score"));
+    // The cached path (r3's panorama part precomputed) gives the same scores.
+    tensor::Tensor<float> terms;
+    net.pair_terms(as_view(get("pano_feat")), terms);
+    net.score(q, as_view(get("pano_feat")), scores, &terms);
+    check_stage(name, "score (cached pair terms)", scores, get("score"));
 
     tensor::Tensor<float> mask;
     net.mask(ref_r_star, mask);

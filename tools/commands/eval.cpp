@@ -18,6 +18,7 @@
 #include <spvloc/scene/s3d.hpp>
 
 #include "cli.hpp"
+#include "localize_common.hpp"
 
 namespace {
 
@@ -133,16 +134,10 @@ int run(const Args& args) {
                  set.queries.size(), model.c_str(), arch.c_str(),
                  std::string(loc::grid_scheme_name(grid.scheme)).c_str(), grid.step_mm * 1e-3,
                  grid.height_mm * 1e-3, options.top_n, options.refine_iterations);
-    loc::EvaluationReport report;
-    if (arch == spvloc::nn::MiniConfig::name)
-        report = evaluate<spvloc::nn::MiniConfig>(set, weights, grid, options, eval_options);
-    else if (arch == spvloc::nn::PaperConfig::name)
-        report = evaluate<spvloc::nn::PaperConfig>(set, weights, grid, options, eval_options);
-    else if (arch == spvloc::nn::ResNet18Config::name)
-        report = evaluate<spvloc::nn::ResNet18Config>(set, weights, grid, options, eval_options);
-    else
-        throw spvloc::config_error(model + ": metadata 'architecture' is '" + arch +
-                                   "', expected mini, paper or resnet18");
+    const loc::EvaluationReport report =
+        spvloc::cli::with_architecture(weights, [&]<class Config>() {
+            return evaluate<Config>(set, weights, grid, options, eval_options);
+        });
     std::printf("%s", loc::format_report(report).c_str());
     if (args.has("json")) {
         const std::string path = args.str("json");

@@ -145,6 +145,7 @@ template <nn::NetworkConfig Config> class Localizer {
         if (!(s == Network::pano_feature_shape(refs.size())))
             throw shape_error("reference features " + s.str() + ", expected " +
                               Network::pano_feature_shape(refs.size()).str());
+        net_.pair_terms(refs.features.view(), pair_terms_);
     }
 
     [[nodiscard]] Network& network() noexcept { return net_; }
@@ -187,7 +188,7 @@ template <nn::NetworkConfig Config> class Localizer {
         const auto t2 = clock::now();
         const int p = refs_->size();
         res.scores.assign(std::size_t(p), 0.0f);
-        net_.score(query_, refs_->features.view(), res.scores);
+        net_.score(query_, refs_->features.view(), res.scores, &pair_terms_);
         const auto t3 = clock::now();
 
         // Top n by score, descending; ties keep reference order. Fewer references than n
@@ -297,6 +298,7 @@ template <nn::NetworkConfig Config> class Localizer {
     }
 
     Network net_;
+    tensor::Tensor<float> pair_terms_; ///< the references' query-independent pair part
     const ReferenceSet* refs_;
     const render::SceneRenderer* renderer_;
     nn::QueryFeatures query_;

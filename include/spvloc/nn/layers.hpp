@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
 #include <vector>
 
@@ -88,6 +89,24 @@ class Conv2d {
                 weight_[o * per_out + k] *= bn.scale()[o];
             bias_[o] = bias_[o] * bn.scale()[o] + bn.shift()[o];
         }
+    }
+
+    /// The convolution restricted to output channels first, first + step, … (`count` of them),
+    /// e.g. the class-1 logits of a head whose two class outputs are interleaved per anchor.
+    [[nodiscard]] Conv2d output_subset(int first, int step, int count) const {
+        SPVLOC_ASSERT(spec_.groups == 1 && first + (count - 1) * step < spec_.out_channels);
+        Conv2dSpec sub_spec = spec_;
+        sub_spec.out_channels = count;
+        Conv2d sub(sub_spec);
+        const std::size_t per_out = weight_.size() / std::size_t(spec_.out_channels);
+        for (int i = 0; i < count; ++i) {
+            const std::size_t o = std::size_t(first + i * step);
+            sub.weight_.insert(sub.weight_.end(), weight_.begin() + std::ptrdiff_t(o * per_out),
+                               weight_.begin() + std::ptrdiff_t((o + 1) * per_out));
+            if (!bias_.empty())
+                sub.bias_.push_back(bias_[o]);
+        }
+        return sub;
     }
 
     [[nodiscard]] const Conv2dSpec& spec() const noexcept { return spec_; }

@@ -32,6 +32,9 @@ struct QueryFeatures {
     Tensor<float> F;       ///< correlation feature (1, C, 7, 7)
     Tensor<float> f_hat;   ///< f_conv2(f_conv1(F)): the depth-wise kernel (1, C, 3, 3)
     Tensor<float> f_tilde; ///< global average of F (1, C, 1, 1)
+    /// r3's query-only part b3 − W3 ∗ F̃ (F̃ as a zero-padded constant 7×15 map), (1, R, 7, 15):
+    /// r3's conv is linear in pano − F̃, so its panorama part can be cached (pair_terms).
+    Tensor<float> r3_query;
 };
 
 /// Pose-branch outputs for n selected pairs.
@@ -94,7 +97,9 @@ template <NetworkConfig Config> class SpvlocNetwork {
         q.F.resize(Shape4{1, corr_dim, 7, 7});
         q.f_hat.resize(Shape4{1, corr_dim, 3, 3});
         q.f_tilde.resize(Shape4{1, corr_dim, 1, 1});
-        query_impl(image, q.x1.view(), q.x2.view(), q.F.view(), q.f_hat.view(), q.f_tilde.data());
+        q.r3_query.resize(pair_terms_shape(1));
+        query_impl(image, q.x1.view(), q.x2.view(), q.F.view(), q.f_hat.view(), q.f_tilde.data(),
+                   q.r3_query.view());
     }
 
     /// Query embedding E (1, D, S/32, S/32), read only by the layout decoder.
@@ -116,6 +121,16 @@ template <NetworkConfig Config> class SpvlocNetwork {
         features.resize(pano_feature_shape(panos.shape.n));
         for_chunks(panos.shape.n, [&](int n0, int nb) {
             pano_.forward(panos.batch(n0, nb), features.view().batch(n0, nb), ws_);
+        });
+    }
+
+    /// The query-independent part of the pair stage for P panoramas (r3's convolution W3 ∗ pano,
+    /// no bias), (P, R, 7, 15): cache it next to the features and pass it to score().
+    void pair_terms(tensor::View4<const float> pano_features, Tensor<float>& terms) {
+        check_features(pano_features);
+        terms.resize(pair_terms_shape(pano_features.shape.n));
+        for_chunks(pano_features.shape.n, [&](int n0, int nb) {
+            pair_terms_impl(pano_features.batch(n0, nb), terms.view().batch(n0, nb));
         });
     }
 
@@ -184,21 +199,30 @@ template <NetworkConfig Config> class SpvlocNetwork {
     }
 
     /// Scores of P pairs: max over anchors of the class-1 probability. Runs only correlation,
-    /// R*, its resize and the classification head (no mask, no regression), in batches.
+    /// R*, its resize and the classification head's class-1 outputs (no mask, no regression),
+    /// in batches. `terms` (pair_terms of the same panoramas) skips r3's convolution.
     void score(const QueryFeatures& q, tensor::View4<const float> pano_features,
-               std::span<float> scores) {
+               std::span<float> scores, const Tensor<float>* terms = nullptr) {
         check_features(pano_features);
-        if (scores.size() != std::size_t(pano_features.shape.n))
+        const int p = pano_features.shape.n;
+        if (scores.size() != std::size_t(p))
             throw shape_error("score: " + std::to_string(scores.size()) + " outputs for " +
-                              std::to_string(pano_features.shape.n) + " panoramas");
-        for_chunks(pano_features.shape.n, [&](int n0, int nb) {
-            score_impl(q, pano_features.batch(n0, nb), scores.data() + n0);
+                              std::to_string(p) + " panoramas");
+        if (terms)
+            check_shape("pair terms", terms->shape4(), pair_terms_shape(p));
+        for_chunks(p, [&](int n0, int nb) {
+            const View4<const float> t = terms ? terms->view().batch(n0, nb) : View4<float>{};
+            score_impl(q, pano_features.batch(n0, nb), scores.data() + n0, terms ? &t : nullptr);
         });
     }
 
     /// Shape of the features of `n` panoramas.
     [[nodiscard]] static constexpr Shape4 pano_feature_shape(int n) noexcept {
         return {n, corr_dim, PanoGeometry::feature_h, PanoGeometry::feature_w};
+    }
+    /// Shape of the pair terms of `n` panoramas.
+    [[nodiscard]] static constexpr Shape4 pair_terms_shape(int n) noexcept {
+        return {n, head.r_dim, PanoGeometry::feature_h, PanoGeometry::feature_w};
     }
     /// The 5040 anchors (x1, y1, x2, y2) in panorama pixels.
     [[nodiscard]] const std::vector<std::array<float, 4>>& anchors() const noexcept {
@@ -319,6 +343,7 @@ template <NetworkConfig Config> class SpvlocNetwork {
                 h->convs[std::size_t(i)].bind(hw["conv" + std::to_string(i + 1)]);
             h->output.bind(hw["output"]);
         }
+        score_output_ = classification_.output.output_subset(1, 2, 35);
         for (int i = 0; i < 3; ++i)
             compress_[std::size_t(i)].bind(w["pano_bb_compress"]["conv" + std::to_string(i + 1)]);
         const char* fc[] = {"fc1", "fc2", "fc3", "fc4_1", "fc4_2"};
@@ -332,7 +357,8 @@ template <NetworkConfig Config> class SpvlocNetwork {
         const Shape4 feats = pano_feature_shape(max_batch_);
         QueryFeatures none;
         query_impl({nullptr, img}, {nullptr, x1_shape(img)}, {nullptr, x2_shape(img)},
-                   {nullptr, {1, corr_dim, 7, 7}}, {nullptr, {1, corr_dim, 3, 3}}, nullptr);
+                   {nullptr, {1, corr_dim, 7, 7}}, {nullptr, {1, corr_dim, 3, 3}}, nullptr,
+                   {nullptr, pair_terms_shape(1)});
         const Shape4 e = embedding_conv_.output_shape(x2_shape(img));
         layout_impl({nullptr, e}, {nullptr, {1, 9, query_size, query_size}});
         pano_.forward({nullptr, {max_batch_, 1, PanoGeometry::height, PanoGeometry::width}},
@@ -340,12 +366,15 @@ template <NetworkConfig Config> class SpvlocNetwork {
         const Shape4 rs{max_batch_, head.r_star_dim, 7, 15};
         const Shape4 ru{max_batch_, head.r_star_dim, PanoGeometry::head_h, PanoGeometry::head_w};
         correlate_impl(none, {nullptr, feats}, {nullptr, feats}, {nullptr, rs});
+        pair_terms_impl({nullptr, feats}, {nullptr, pair_terms_shape(max_batch_)});
         head_impl(classification_, {nullptr, ru}, nullptr, true);
         head_impl(regression_, {nullptr, ru}, nullptr, false);
         mask_impl({nullptr, rs},
                   {nullptr, {max_batch_, 1, PanoGeometry::height, PanoGeometry::width}});
         pose_impl({nullptr, ru}, 1.f, nullptr, nullptr, nullptr, nullptr);
         score_impl(none, {nullptr, feats}, nullptr);
+        const View4<const float> terms{nullptr, pair_terms_shape(max_batch_)};
+        score_impl(none, {nullptr, feats}, nullptr, &terms);
         ws_.commit();
     }
 
@@ -367,7 +396,7 @@ template <NetworkConfig Config> class SpvlocNetwork {
     [[nodiscard]] Shape4 x2_shape(Shape4 img) const { return backbone_.x2_shape(img); }
 
     void query_impl(View4<const float> image, View4<float> x1, View4<float> x2, View4<float> f,
-                    View4<float> f_hat, float* f_tilde) {
+                    View4<float> f_hat, float* f_tilde, View4<float> r3_query) {
         WorkspaceScope scope(ws_);
         backbone_.forward(image, x1, x2, ws_);
         constexpr int x1c = backbone::x1_channels, x2c = backbone::x2_channels;
@@ -381,6 +410,19 @@ template <NetworkConfig Config> class SpvlocNetwork {
         f_conv1_.forward(f, t, ws_);
         f_conv2_.forward(t, f_hat, ws_);
         global_average_pool(f, f_tilde);
+        // r3_query = b3 − W3 ∗ (F̃ broadcast over the 7×15 pair map, zero-padded at its border).
+        auto m = ws_.tensor(pano_feature_shape(1));
+        if (!m.empty())
+            for (int c = 0; c < corr_dim; ++c)
+                std::fill_n(m.plane(0, c), m.shape.plane(), f_tilde[c]);
+        conv2d(m, r3_query, r3_.conv.weight(), r3_.conv.spec(), {}, ws_);
+        if (r3_query.empty())
+            return;
+        for (int c = 0; c < head.r_dim; ++c) {
+            float* v = r3_query.plane(0, c);
+            for (std::int64_t k = 0; k < r3_query.shape.plane(); ++k)
+                v[k] = r3_.conv.bias()[c] - v[k];
+        }
     }
 
     void layout_impl(View4<const float> e, View4<float> out) {
@@ -408,8 +450,13 @@ template <NetworkConfig Config> class SpvlocNetwork {
         }
     }
 
+    void pair_terms_impl(View4<const float> feats, View4<float> terms) {
+        conv2d(feats, terms, r3_.conv.weight(), r3_.conv.spec(), {}, ws_);
+    }
+
+    /// R* of the pairs; with `terms` (W3 ∗ pano), r3 = BN(ELU(terms + r3_query)) needs no conv.
     void correlate_impl(const QueryFeatures& q, View4<const float> feats, View4<float> corr,
-                        View4<float> r_star) {
+                        View4<float> r_star, const View4<const float>* terms = nullptr) {
         WorkspaceScope scope(ws_);
         const Shape4 s = feats.shape;
         const int r = head.r_dim;
@@ -422,9 +469,18 @@ template <NetworkConfig Config> class SpvlocNetwork {
         if (!tmp.empty())
             broadcast_channels(feats, q.f_tilde.data(), Broadcast::mul, tmp);
         r2_.forward(tmp, cat.channels(0, r), ws_);
-        if (!tmp.empty())
-            broadcast_channels(feats, q.f_tilde.data(), Broadcast::sub, tmp);
-        r3_.forward(tmp, cat.channels(r, r), ws_);
+        if (terms) {
+            if (!cat.empty()) // r3_query is one map shared by every pair: batch stride 0
+                pointwise(*terms, cat.channels(r, r),
+                          {.residual = {q.r3_query.data(), terms->shape, 0},
+                           .act = Activation::elu,
+                           .scale = r3_.bn.scale(),
+                           .shift = r3_.bn.shift()});
+        } else {
+            if (!tmp.empty())
+                broadcast_channels(feats, q.f_tilde.data(), Broadcast::sub, tmp);
+            r3_.forward(tmp, cat.channels(r, r), ws_);
+        }
         r1_.forward(c, cat.channels(2 * r, r), ws_);
         r_star_.forward(cat, r_star, ws_);
     }
@@ -434,9 +490,8 @@ template <NetworkConfig Config> class SpvlocNetwork {
         Conv2d output;
     };
 
-    /// Head convs on R*↑; writes (n, 5040, k) with anchor index (y·18 + x)·35 + a.
-    void head_impl(const Head& h, View4<const float> x, float* out, bool sigmoid) {
-        WorkspaceScope scope(ws_);
+    /// The four conv + ELU layers of a head on R*↑, in the caller's workspace scope.
+    View4<const float> head_trunk(const Head& h, View4<const float> x) {
         const Shape4 s = x.shape;
         auto a = ws_.tensor({s.n, head.head_features, s.h, s.w});
         auto b = ws_.tensor({s.n, head.head_features, s.h, s.w});
@@ -446,6 +501,14 @@ template <NetworkConfig Config> class SpvlocNetwork {
             h.convs[i].forward(cur, dst, ws_, Activation::elu);
             cur = dst;
         }
+        return cur;
+    }
+
+    /// Head convs on R*↑; writes (n, 5040, k) with anchor index (y·18 + x)·35 + a.
+    void head_impl(const Head& h, View4<const float> x, float* out, bool sigmoid) {
+        WorkspaceScope scope(ws_);
+        const Shape4 s = x.shape;
+        const View4<const float> cur = head_trunk(h, x);
         auto o = ws_.tensor(h.output.output_shape(cur.shape));
         h.output.forward(cur, o, ws_, sigmoid ? Activation::sigmoid : Activation::none);
         if (!out)
@@ -523,22 +586,24 @@ template <NetworkConfig Config> class SpvlocNetwork {
         mlp_[4].forward(h3, log_q, n);
     }
 
-    void score_impl(const QueryFeatures& q, View4<const float> feats, float* scores) {
+    /// Max class-1 probability per pair = sigmoid of the max class-1 logit (sigmoid is
+    /// monotonic), so only the 35 class-1 output channels are computed.
+    void score_impl(const QueryFeatures& q, View4<const float> feats, float* scores,
+                    const View4<const float>* terms = nullptr) {
         WorkspaceScope scope(ws_);
         const int n = feats.shape.n;
         auto rs = ws_.tensor({n, head.r_star_dim, 7, 15});
         auto ru = ws_.tensor({n, head.r_star_dim, PanoGeometry::head_h, PanoGeometry::head_w});
-        correlate_impl(q, feats, {}, rs);
+        correlate_impl(q, feats, {}, rs, terms);
         resize_bilinear(rs, ru);
-        float* cls = ws_.alloc(std::size_t(n) * anchor_count * 2);
-        head_impl(classification_, ru, cls, true);
+        const View4<const float> trunk = head_trunk(classification_, ru);
+        auto logits = ws_.tensor(score_output_.output_shape(trunk.shape));
+        score_output_.forward(trunk, logits, ws_);
         if (!scores)
             return;
         for (int i = 0; i < n; ++i) {
-            float best = 0.f;
-            for (int a = 0; a < anchor_count; ++a)
-                best = std::max(best, cls[(std::int64_t(i) * anchor_count + a) * 2 + 1]);
-            scores[i] = best;
+            const float* l = logits.sample(i);
+            scores[i] = activate<Activation::sigmoid>(*std::max_element(l, l + logits.shape.chw()));
         }
     }
 
@@ -560,6 +625,7 @@ template <NetworkConfig Config> class SpvlocNetwork {
     std::array<ConvBlock, 5> mask_blocks_;
     Conv2d seg_out_;
     Head classification_, regression_;
+    Conv2d score_output_; ///< the class-1 channels of classification_.output
     std::array<Conv2d, 3> compress_;
     std::array<Linear, 5> mlp_; ///< fc1, fc2, fc3, fc4_1 (translation), fc4_2 (rotation)
     std::vector<std::array<float, 4>> anchors_;
