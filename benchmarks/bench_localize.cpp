@@ -1,7 +1,9 @@
 // SPDX-License-Identifier: Apache-2.0
-/// @file Localization benchmarks (Google Benchmark): reference preparation per home (render +
-/// encode, per reference and total) and one query against 10/20/40/80 references, for the
-/// mini and paper configurations. Weights are seeded random (timing does not depend on them).
+/// @file Localization benchmarks (Google Benchmark): reference preparation of a ~150 m² home
+/// (render + encode, per reference and total) and one query against 10/20/40/80 references,
+/// for the mini and paper configurations. Weights are seeded random (timing does not depend
+/// on them).
+#include <cstdint>
 #include <cstdlib>
 #include <filesystem>
 #include <string>
@@ -19,8 +21,27 @@ namespace {
 
 using namespace spvloc;
 
+/// Total floor area of a scene's rooms (m²).
+double floor_area_m2(const scene::Scene& s) {
+    double a = 0;
+    for (int r = 0; r < int(s.rooms.size()); ++r)
+        a += scene::room_floor_area_m2(s, r);
+    return a;
+}
+
+/// The first generated home (seeds from 1) with 140–160 m² of floor: the size the issue and
+/// the paper's preparation figure (1.66 s per home) refer to.
+scene::Scene home_of_about_150m2() {
+    for (std::uint64_t seed = 1;; ++seed) {
+        scene::Scene s = scene::generate_home(seed);
+        const double a = floor_area_m2(s);
+        if (a >= 140 && a <= 160)
+            return s;
+    }
+}
+
 struct Fixture {
-    scene::Scene home = scene::generate_home(7);
+    scene::Scene home = home_of_about_150m2();
     render::SceneRenderer renderer{home};
     geometry::ImageU8 photo = render::PhotoRenderer(home).perspective(
         geometry::query_pose(home.panoramas.front().position_m, {0.7, 0.0, 0.0}),
@@ -50,6 +71,7 @@ template <class Config> void BM_prepare(benchmark::State& state) {
         benchmark::DoNotOptimize(r.features.data());
     }
     state.counters["references"] = refs;
+    state.counters["floor_m2"] = floor_area_m2(f.home);
     state.counters["render_ms_per_ref"] = t.render_ms / refs;
     state.counters["encode_ms_per_ref"] = t.encode_ms / refs;
 }

@@ -59,9 +59,8 @@ void run(const io::SafeTensors& weights, const io::SafeTensors& io, int panos, i
     // Cached panoramas come with their query-independent pair terms (r3's panorama part).
     tensor::Tensor<float> terms;
     net.pair_terms(feats.view(), terms);
-    std::printf("pairs_ms %.3f\n", median_ms(std::max(1, reps / 2), [&] {
-                    net.score(q, feats.view(), scores, &terms);
-                }));
+    std::printf("pairs_ms %.3f\n", median_ms(std::max(1, reps / 2),
+                                             [&] { net.score(q, feats.view(), scores, &terms); }));
     tensor::Tensor<float> rs, ru;
     nn::PoseOutputs pose;
     std::printf("pose3_ms %.3f\n", median_ms(reps, [&] {

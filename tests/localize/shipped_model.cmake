@@ -1,7 +1,8 @@
 # End-to-end check of the shipped model (models/README.md): generates HOMES procedural homes
 # with seeds from SEED (disjoint from training, validation and the model card's held-out set),
 # cuts a FoV 90° / pitch-roll ±10° test set from them, runs `spvloc eval` with MODEL and fails
-# when the top-1 or top-3 recall at 1 m falls below MIN_RECALL / MIN_TOP3 (fractions).
+# when the top-1 or top-3 recall at 1 m falls below MIN_RECALL / MIN_TOP3 (fractions). One
+# thread: ctest runs two tests at once on two cores.
 # cmake -DSPVLOC=bin/spvloc -DMODEL=m.safetensors -DOUT=dir -DSEED=N -DHOMES=K
 #       -DMIN_RECALL=r -DMIN_TOP3=r -P shipped_model.cmake
 foreach(var SPVLOC MODEL OUT SEED HOMES MIN_RECALL MIN_TOP3)
@@ -26,7 +27,7 @@ foreach(seed RANGE ${SEED} ${last})
 endforeach()
 run(${SPVLOC} testset ${scenes} --out ${OUT}/testset --fov 90 --pitch-range 10 --roll-range 10
     --per-pano 2 --furniture both --seed 1)
-run(${SPVLOC} eval --testset ${OUT}/testset --model ${MODEL} --threads 2 --json ${OUT}/eval.json)
+run(${SPVLOC} eval --testset ${OUT}/testset --model ${MODEL} --threads 1 --json ${OUT}/eval.json)
 
 file(READ ${OUT}/eval.json report)
 string(JSON queries GET "${report}" n)
