@@ -248,8 +248,8 @@ std::pair<double, double> run_scene(const char* name, const TriangleMesh& mesh,
 
     const auto [ours_med, ours_min] = time_ms(origins, reps, ours);
     double embree_min = 1e30;
-    std::printf("spvloc packets 4x4          : median %.3f ms/panorama (min %.3f)\n", ours_med,
-                ours_min);
+    std::printf("spvloc packets %dx%d          : median %.3f ms/panorama (min %.3f)\n",
+                spvloc::render::tile_size, spvloc::render::tile_size, ours_med, ours_min);
     double embree_best = 1e30;
     const char* names[] = {"Embree rtcIntersect1       ", "Embree rtcIntersect16 16x1 C",
                            "Embree rtcIntersect16 4x4 C "};

@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: Apache-2.0
 /// @file The ray-casting core shared by the panorama and perspective renderers: one closest-hit
-/// ray per pixel from a shared origin, in 4×4-pixel packets, tile rows split over threads.
+/// ray per pixel from a shared origin, in 8×8-pixel packets, tile rows split over threads.
 #pragma once
 
 #include <algorithm>
@@ -18,8 +18,9 @@
 
 namespace spvloc::render {
 
-/// Packet tile edge in pixels (a packet is tile_size × tile_size rays).
-inline constexpr int tile_size = 4;
+/// Packet tile edge in pixels (a packet is tile_size × tile_size rays). 8×8 (the packet limit)
+/// rather than 4×4: 128×256 panoramas 1.5× faster (benchmarks/compare_embree.sh, 1 thread).
+inline constexpr int tile_size = 8;
 
 /// Casts the ray of every pixel of a width×height image from `origin`; `directions` is
 /// row-major (element row·width + col) and need not be unit length (distances are then in units
