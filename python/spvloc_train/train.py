@@ -276,8 +276,9 @@ def export_best(out: str, model, cfg: dict, step: int, metrics: dict):
 # --------------------------------------------------------------------------------------------
 
 
-def train(cfg: dict, out: str, resume: bool = False) -> dict:
-    """Runs (or resumes) a training run; returns the best validation metrics."""
+def train(cfg: dict, out: str, resume: bool = False, init: str | None = None) -> dict:
+    """Runs (or resumes) a training run; returns the best validation metrics. `init` starts a
+    new run from an exported weight file (e.g. the shipped model) instead of random weights."""
     os.makedirs(out, exist_ok=True)
     tc = cfg["train"]
     torch.set_num_threads(int(tc["threads"]))
@@ -285,6 +286,10 @@ def train(cfg: dict, out: str, resume: bool = False) -> dict:
     dcfg = data_config(cfg)
     channels_last = bool(tc["channels_last"])
     model = build_model(cfg["model"])
+    if init:
+        from .export import load_weights
+
+        load_weights(init, model)  # the learned loss weights (not exported) start at 0
     if channels_last:
         model = model.to(memory_format=torch.channels_last)
     model.train()
@@ -312,7 +317,7 @@ def train(cfg: dict, out: str, resume: bool = False) -> dict:
     else:
         with open(os.path.join(out, "config.yaml"), "w") as f:
             yaml.safe_dump(cfg, f, sort_keys=False)
-        log.line(f"config: {json.dumps(cfg)}")
+        log.line(f"config: {json.dumps(cfg)}" + (f" (initialised from {init})" if init else ""))
 
     batches = data_mod.OnlineBatches(dcfg, query_size, int(tc["batch_size"]), int(cfg["seed"]),
                                      augment=bool(tc["augment"]))
@@ -397,6 +402,7 @@ def main(argv=None):
     ap.add_argument("--steps", type=int,
                     help="override train.steps (on --resume the LR milestones follow it)")
     ap.add_argument("--threads", type=int, help="override train.threads (torch intra-op threads)")
+    ap.add_argument("--init", help="start a new run from this exported .safetensors (not with --resume)")
     args = ap.parse_args(argv)
     if args.resume and os.path.exists(os.path.join(args.out, "config.yaml")):
         cfg = load_config(os.path.join(args.out, "config.yaml"))
@@ -406,7 +412,9 @@ def main(argv=None):
         cfg["train"]["steps"] = args.steps
     if args.threads is not None:
         cfg["train"]["threads"] = args.threads
-    train(cfg, args.out, resume=args.resume)
+    if args.init and args.resume:
+        ap.error("--init starts a new run; --resume continues one: give one of them")
+    train(cfg, args.out, resume=args.resume, init=args.init)
 
 
 if __name__ == "__main__":

@@ -89,6 +89,16 @@ def test_train_resume_export(tmp_path):
     for k in x:
         assert torch.equal(x[k], y[k]), k
 
+    # A new run initialised from the export starts from its weights (0 steps: nothing trained).
+    cfg["train"]["steps"] = 0
+    out_init = str(tmp_path / "run_init")
+    train_mod.train(cfg, out_init, init=path)
+    started = torch.load(os.path.join(out_init, "last.pt"), map_location="cpu")["model"]
+    for k, v in loaded.state_dict().items():
+        if not export_mod.is_training_only(k):
+            assert torch.equal(started[k], v), k
+    assert "initialised from" in open(os.path.join(out_init, "train.log")).read()
+
 
 def test_validation_localizes_against_a_grid():
     torch.manual_seed(0)
