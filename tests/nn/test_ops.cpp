@@ -125,7 +125,11 @@ TEST_SUITE("nn") {
             {{1, 8, 5, 5},
              {.in_channels = 8, .out_channels = 8, .kernel = 3, .padding = 1, .groups = 8}},
             {{1, 2, 300, 40},
-             {.in_channels = 2, .out_channels = 3, .kernel = 3, .padding = 1}}, // row tiles
+             {.in_channels = 2, .out_channels = 3, .kernel = 3, .padding = 1}}, // big map
+            {{40, 16, 8, 18}, // the pair stage: implicit-GEMM panels span samples
+             {.in_channels = 16, .out_channels = 13, .kernel = 3, .padding = 1, .bias = true}},
+            {{3, 5, 9, 10}, {.in_channels = 5, .out_channels = 7, .kernel = 5, .padding = 2}},
+            {{2, 20, 30, 30}, {.in_channels = 20, .out_channels = 8, .kernel = 3, .padding = 1}},
         };
         unsigned seed = 1;
         for (const auto& c : cases) {
@@ -182,6 +186,48 @@ TEST_SUITE("nn") {
         CHECK(nn::activate<nn::Activation::elu>(-1.f) == doctest::Approx(std::expm1(-1.f)));
         CHECK(nn::activate<nn::Activation::silu>(1.f) ==
               doctest::Approx(1.f / (1.f + std::exp(-1.f))));
+    }
+
+    TEST_CASE("nn/epilogue: every activation agrees with the double-precision formula") {
+        // Runs of 16-lane vectors and a masked tail; inputs from tiny to saturating magnitudes,
+        // where expm1 must keep its relative precision and exp must saturate like expf.
+        std::vector<float> x;
+        for (float m = 1e-7f; m < 120.f; m *= 1.01f)
+            x.insert(x.end(), {m, -m});
+        x.insert(x.end(), {0.f, -0.f, 0.3465f, -0.3467f, 88.7f, -87.3f, -103.f});
+        using A = nn::Activation;
+        const auto reference = [](A act, double v) {
+            switch (act) {
+            case A::relu:
+                return v > 0 ? v : 0.0;
+            case A::silu:
+                return v / (1 + std::exp(-v));
+            case A::elu:
+                return v > 0 ? v : std::expm1(v);
+            case A::sigmoid:
+                return 1 / (1 + std::exp(-v));
+            case A::tanh:
+                return std::tanh(v);
+            case A::none:
+                break;
+            }
+            return v;
+        };
+        for (const A act : {A::none, A::relu, A::silu, A::elu, A::sigmoid, A::tanh}) {
+            std::vector<float> y = x;
+            nn::apply_epilogue(y.data(), std::int64_t(y.size()), 0, nn::Epilogue{.act = act},
+                               nullptr);
+            double worst = 0;
+            for (std::size_t i = 0; i < x.size(); ++i) {
+                const double ref = reference(act, double(x[i]));
+                const double err = std::abs(double(y[i]) - ref);
+                // relative error in float ulps; absolute below 1e-30, where float results
+                // become subnormal or flush to 0 (e^89 overflows float, as in expf)
+                worst = std::max(worst, err / std::max(std::abs(ref), 1e-30) / 0x1p-24);
+            }
+            CAPTURE(int(act));
+            CHECK(worst <= 4.0);
+        }
     }
 
     TEST_CASE("nn/batchnorm: folding into the preceding conv equals conv then BN") {

@@ -1,4 +1,5 @@
 // SPDX-License-Identifier: Apache-2.0
+#include <cstdint>
 #include <vector>
 
 #include <doctest/doctest.h>
@@ -22,23 +23,84 @@ TEST_SUITE("tensor") {
         CHECK(t.xt()(1, 2, 0, 0) == 20.f);
     }
 
-    TEST_CASE("tensor/gemm: row-major products with strides, wide and accumulated") {
-        for (int n : {5, 700}) {
-            const int m = 3, k = 4;
-            std::vector<float> a(std::size_t(m * k)), b(std::size_t(k * n)),
-                c(std::size_t(m * n), 1.f);
-            for (std::size_t i = 0; i < a.size(); ++i)
-                a[i] = float(i % 5) - 2.f;
-            for (std::size_t i = 0; i < b.size(); ++i)
-                b[i] = float(i % 7) * 0.5f;
-            spvloc::tensor::gemm(m, n, k, a.data(), k, b.data(), n, c.data(), n, true);
-            for (int i = 0; i < m; ++i)
-                for (int j = 0; j < n; ++j) {
-                    float ref = 1.f;
-                    for (int p = 0; p < k; ++p)
-                        ref += a[std::size_t(i * k + p)] * b[std::size_t(p * n + j)];
-                    CHECK(c[std::size_t(i * n + j)] == doctest::Approx(ref));
-                }
-        }
+    TEST_CASE("tensor/gemm: blocked and Eigen kernels equal a naive product on edge shapes") {
+        // Shapes straddle the 6×64 register tile, the 256-deep k blocks and the 240-row and
+        // 3072-column cache blocks; strides are wider than the matrices; C starts non-zero.
+        struct Case {
+            int m, n, k;
+        };
+        const Case cases[] = {{3, 5, 4},    {6, 64, 16},    {7, 65, 17},     {13, 700, 257},
+                              {1, 300, 40}, {250, 63, 300}, {245, 3100, 33}, {64, 130, 520}};
+        const auto kernels = {
+            +[](int m, int n, int k, const float* a, std::int64_t lda, const float* b,
+                std::int64_t ldb, float* c, std::int64_t ldc,
+                bool acc) { spvloc::tensor::gemm(m, n, k, a, lda, b, ldb, c, ldc, acc); },
+            +[](int m, int n, int k, const float* a, std::int64_t lda, const float* b,
+                std::int64_t ldb, float* c, std::int64_t ldc, bool acc) {
+                spvloc::tensor::detail::gemm_eigen(m, n, k, a, lda, b, ldb, c, ldc, acc);
+            }};
+        const int threads_before = spvloc::thread_count();
+        for (const int threads : {1, 2})
+            for (const auto& [m, n, k] : cases)
+                for (const bool accumulate : {false, true})
+                    for (const auto& kernel : kernels) {
+                        spvloc::set_thread_count(threads);
+                        const std::int64_t lda = k + 3, ldb = n + 5, ldc = n + 2;
+                        std::vector<float> a(std::size_t(m * lda)), b(std::size_t(k * ldb)),
+                            c(std::size_t(m * ldc), 1.f);
+                        for (std::size_t i = 0; i < a.size(); ++i)
+                            a[i] = float(int(i % 5) - 2);
+                        for (std::size_t i = 0; i < b.size(); ++i)
+                            b[i] = float(i % 7) * 0.5f;
+                        kernel(m, n, k, a.data(), lda, b.data(), ldb, c.data(), ldc, accumulate);
+                        int wrong = 0;
+                        for (int i = 0; i < m; ++i)
+                            for (int j = 0; j < ldc; ++j) {
+                                double ref = accumulate || j >= n ? 1.0 : 0.0; // padding untouched
+                                for (int p = 0; j < n && p < k; ++p)
+                                    ref += double(a[std::size_t(i * lda + p)]) *
+                                           double(b[std::size_t(p * ldb + j)]);
+                                wrong += c[std::size_t(i * ldc + j)] != doctest::Approx(ref);
+                            }
+                        CAPTURE(m);
+                        CAPTURE(n);
+                        CAPTURE(k);
+                        CAPTURE(accumulate);
+                        CAPTURE(threads);
+                        CHECK(wrong == 0);
+                    }
+        spvloc::set_thread_count(threads_before);
+    }
+
+    TEST_CASE("tensor/gemm: a virtual im2col B equals its dense materialisation") {
+        // 2 samples of 3 channels, 5×7 padded planes, 3×3 taps; 3 output rows of 7 columns.
+        const int channels = 3, taps = 3, hp = 5, wp = 7, samples = 2, m = 8;
+        const int k = channels * taps * taps, cols = 3 * wp, n = samples * cols;
+        const std::int64_t plane = hp * wp, sample = channels * plane;
+        std::vector<float> x(std::size_t(samples * sample + taps));
+        for (std::size_t i = 0; i < x.size(); ++i)
+            x[i] = float(int(i % 11) - 5);
+        const spvloc::tensor::GemmB virt{.data = x.data(),
+                                         .ld = plane,
+                                         .taps = taps,
+                                         .tap_pitch = wp,
+                                         .group_cols = cols,
+                                         .group_stride = sample};
+        std::vector<float> dense(std::size_t(k * n)), a(std::size_t(m * k));
+        for (int p = 0; p < k; ++p)
+            for (int j = 0; j < n; ++j) {
+                const int c = p / 9, i = p / 3 % 3, t = p % 3, s = j / cols, q = j % cols;
+                dense[std::size_t(p * n + j)] =
+                    x[std::size_t(s * sample + c * plane + i * wp + t + q)];
+            }
+        for (std::size_t i = 0; i < a.size(); ++i)
+            a[i] = float(int(i % 3) - 1);
+        std::vector<float> want(std::size_t(m * n)), got(want.size()), eigen(want.size());
+        spvloc::tensor::detail::gemm_eigen(m, n, k, a.data(), k, dense.data(), n, want.data(), n,
+                                           false);
+        spvloc::tensor::gemm(m, n, k, a.data(), k, virt, got.data(), n);
+        spvloc::tensor::detail::gemm_eigen(m, 0, n, k, a.data(), k, virt, eigen.data(), n, false);
+        CHECK(got == want);
+        CHECK(eigen == want);
     }
 }

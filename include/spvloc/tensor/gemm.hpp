@@ -1,23 +1,66 @@
 // SPDX-License-Identifier: Apache-2.0
-/// @file Single-precision GEMM on raw row-major buffers through Eigen::Map.
+/// @file Single-precision GEMM on raw row-major buffers. With AVX-512 a cache-blocked GEMM with
+/// packed panels and a 6×64 register-tile micro-kernel (BLIS's loop structure); elsewhere, and
+/// for products too small to pay for the packing, Eigen.
 #pragma once
 
 #include <algorithm>
 #include <cstdint>
+#include <cstring>
+#include <limits>
+#include <vector>
 
 #include <Eigen/Core>
+
+#if defined(__AVX512F__)
+#include <immintrin.h>
+#endif
 
 #include <spvloc/core/parallel.hpp>
 
 namespace spvloc::tensor {
+
+/// Read-only k×n right-hand side of a GEMM, possibly virtual: element (p, j) lies at
+/// row(p)[(j / group_cols)·group_stride + j % group_cols]. A row-major matrix has
+/// row(p) = data + p·ld and one group of columns. A stride-1 convolution's implicit im2col
+/// (row p = channel c, tap i, j of a taps×taps kernel) has row(p) = data + c·ld + i·tap_pitch + j
+/// into the zero-padded input, and one group of columns per sample.
+struct GemmB {
+    const float* data = nullptr;
+    std::int64_t ld = 0;                                                ///< row (channel) stride
+    int taps = 1;                                                       ///< kernel size, 1: plain
+    std::int64_t tap_pitch = 0;                                         ///< padded row width
+    std::int64_t group_cols = std::numeric_limits<std::int64_t>::max(); ///< columns per group
+    std::int64_t group_stride = 0; ///< offset between consecutive groups
+
+    [[nodiscard]] const float* row(int p) const noexcept {
+        if (taps == 1)
+            return data + p * ld;
+        const int per_channel = taps * taps;
+        return data + (p / per_channel) * ld + (p / taps % taps) * tap_pitch + p % taps;
+    }
+    /// Copies columns [j, j + count) of row p to dst.
+    void copy_row(int p, std::int64_t j, int count, float* dst) const noexcept {
+        const float* r = row(p);
+        while (count > 0) {
+            const std::int64_t g = j / group_cols, q = j % group_cols;
+            const int len = int(std::min<std::int64_t>(count, group_cols - q));
+            std::memcpy(dst, r + g * group_stride + q, std::size_t(len) * sizeof(float));
+            dst += len;
+            j += len;
+            count -= len;
+        }
+    }
+};
 
 namespace detail {
 using RowMatrix = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 using ConstMap = Eigen::Map<const RowMatrix, Eigen::Unaligned, Eigen::OuterStride<>>;
 using Map = Eigen::Map<RowMatrix, Eigen::Unaligned, Eigen::OuterStride<>>;
 
-inline void gemm_serial(int m, int n, int k, const float* a, std::int64_t lda, const float* b,
-                        std::int64_t ldb, float* c, std::int64_t ldc, bool accumulate) {
+/// C = A·B (or C += A·B) through Eigen on the calling thread.
+inline void gemm_eigen(int m, int n, int k, const float* a, std::int64_t lda, const float* b,
+                       std::int64_t ldb, float* c, std::int64_t ldc, bool accumulate) {
     ConstMap am(a, m, k, Eigen::OuterStride<>(lda));
     ConstMap bm(b, k, n, Eigen::OuterStride<>(ldb));
     Map cm(c, m, n, Eigen::OuterStride<>(ldc));
@@ -26,29 +69,168 @@ inline void gemm_serial(int m, int n, int k, const float* a, std::int64_t lda, c
     else
         cm.noalias() = am * bm;
 }
+
+/// Columns [j0, j1) of C (+)= A·B through Eigen, gathering a virtual B into a dense buffer.
+inline void gemm_eigen(int m, std::int64_t j0, std::int64_t j1, int k, const float* a,
+                       std::int64_t lda, const GemmB& b, float* c, std::int64_t ldc,
+                       bool accumulate) {
+    const int n = int(j1 - j0);
+    if (b.taps == 1 && j1 <= b.group_cols) {
+        gemm_eigen(m, n, k, a, lda, b.data + j0, b.ld, c + j0, ldc, accumulate);
+        return;
+    }
+    thread_local std::vector<float> dense;
+    dense.resize(std::size_t(k) * std::size_t(n));
+    for (int p = 0; p < k; ++p)
+        b.copy_row(p, j0, n, dense.data() + std::int64_t(p) * n);
+    gemm_eigen(m, n, k, a, lda, dense.data(), n, c + j0, ldc, accumulate);
+}
+
+/// Register tile of the blocked kernel (rows of A × columns of B); also the alignment of the
+/// per-thread parts in gemm().
+inline constexpr int tile_rows = 6, tile_cols = 64;
+
+#if defined(__AVX512F__)
+/// Blocked AVX-512 GEMM. Register tile mr×nr = 6×64 (24 zmm accumulators; per k step 4 loads
+/// of B and 6 broadcasts of A feed 24 FMAs). A is packed in mc×kc blocks (L2), B in kc×nc
+/// blocks whose kc×nr micro-panels are reused by every micro-kernel call of a block.
+namespace avx512 {
+inline constexpr int mr = tile_rows, nr = tile_cols, kc = 256, mc = 240, nc = 3072;
+
+/// Rows [0, m) × cols [0, k) of A into mr-row panels, k-major, zero rows past m.
+inline void pack_a(int m, int k, const float* a, std::int64_t lda, float* dst) noexcept {
+    for (int i = 0; i < m; i += mr) {
+        const int rows = std::min(mr, m - i);
+        for (int p = 0; p < k; ++p, dst += mr) {
+            for (int r = 0; r < rows; ++r)
+                dst[r] = a[(i + r) * lda + p];
+            std::fill(dst + rows, dst + mr, 0.f);
+        }
+    }
+}
+
+/// Rows [p0, p0 + k) × cols [j0, j0 + n) of B into nr-column panels, k-major, zero columns
+/// past n.
+inline void pack_b(const GemmB& b, int p0, int k, std::int64_t j0, int n, float* dst) noexcept {
+    for (int j = 0; j < n; j += nr) {
+        const int cols = std::min(nr, n - j);
+        for (int p = 0; p < k; ++p, dst += nr) {
+            b.copy_row(p0 + p, j0 + j, cols, dst);
+            std::fill(dst + cols, dst + nr, 0.f);
+        }
+    }
+}
+
+/// C[0:rows, 0:cols] (+)= packed A panel · packed B panel over k steps.
+inline void micro_kernel(int k, const float* __restrict ap, const float* __restrict bp, float* c,
+                         std::int64_t ldc, int rows, int cols, bool accumulate) noexcept {
+    constexpr int vecs = nr / 16;
+    __m512 acc[mr][vecs];
+    for (auto& row : acc)
+        for (auto& v : row)
+            v = _mm512_setzero_ps();
+    for (int p = 0; p < k; ++p, ap += mr, bp += nr) {
+        __m512 bv[vecs];
+        for (int v = 0; v < vecs; ++v)
+            bv[v] = _mm512_loadu_ps(bp + 16 * v);
+        for (int r = 0; r < mr; ++r) {
+            const __m512 av = _mm512_set1_ps(ap[r]);
+            for (int v = 0; v < vecs; ++v)
+                acc[r][v] = _mm512_fmadd_ps(av, bv[v], acc[r][v]);
+        }
+    }
+    for (int r = 0; r < rows; ++r)
+        for (int v = 0; v < vecs; ++v) {
+            const int left = std::clamp(cols - 16 * v, 0, 16);
+            const auto mask = __mmask16((1u << left) - 1u);
+            float* dst = c + r * ldc + 16 * v;
+            const __m512 sum =
+                accumulate ? _mm512_add_ps(_mm512_maskz_loadu_ps(mask, dst), acc[r][v]) : acc[r][v];
+            _mm512_mask_storeu_ps(dst, mask, sum);
+        }
+}
+
+/// Columns [j0, j1) of C (+)= A·B on the calling thread, packing into per-thread buffers.
+inline void gemm_serial(int m, std::int64_t j0, std::int64_t j1, int k, const float* a,
+                        std::int64_t lda, const GemmB& b, float* c, std::int64_t ldc,
+                        bool accumulate) {
+    thread_local std::vector<float> a_pack(std::size_t(mc) * kc);
+    thread_local std::vector<float> b_pack(std::size_t(kc) * (nc + nr));
+    for (std::int64_t jc = j0; jc < j1; jc += nc) {
+        const int ncur = int(std::min<std::int64_t>(nc, j1 - jc));
+        for (int pc = 0; pc < k; pc += kc) {
+            const int kcur = std::min(kc, k - pc);
+            pack_b(b, pc, kcur, jc, ncur, b_pack.data());
+            for (int ic = 0; ic < m; ic += mc) {
+                const int mcur = std::min(mc, m - ic);
+                pack_a(mcur, kcur, a + ic * lda + pc, lda, a_pack.data());
+                for (int jr = 0; jr < ncur; jr += nr)
+                    for (int ir = 0; ir < mcur; ir += mr)
+                        micro_kernel(kcur, a_pack.data() + std::int64_t(ir) * kcur,
+                                     b_pack.data() + std::int64_t(jr) * kcur,
+                                     c + (ic + ir) * ldc + jc + jr, ldc, std::min(mr, mcur - ir),
+                                     std::min(nr, ncur - jr), accumulate || pc > 0);
+            }
+        }
+    }
+}
+} // namespace avx512
+#endif
+
+/// Single-threaded columns [j0, j1) of C (+)= A·B with the fastest kernel for the shape.
+inline void gemm_serial(int m, std::int64_t j0, std::int64_t j1, int k, const float* a,
+                        std::int64_t lda, const GemmB& b, float* c, std::int64_t ldc,
+                        bool accumulate) {
+#if defined(__AVX512F__)
+    // Packing costs O(mk + kn); below these sizes it outweighs the faster kernel.
+    if (m >= avx512::mr && j1 - j0 >= avx512::nr / 2 && k >= 16) {
+        avx512::gemm_serial(m, j0, j1, k, a, lda, b, c, ldc, accumulate);
+        return;
+    }
+#endif
+    gemm_eigen(m, j0, j1, k, a, lda, b, c, ldc, accumulate);
+}
+
+/// Columns (or rows) per thread: a multiple of `align`, at least 2·align.
+[[nodiscard]] inline std::int64_t split_chunk(std::int64_t extent, int parts, int align) noexcept {
+    return std::max<std::int64_t>(2 * align,
+                                  ((extent + parts - 1) / parts + align - 1) / align * align);
+}
 } // namespace detail
 
-/// C (m×n, row stride ldc) = A (m×k, lda) · B (k×n, ldb), or C += A·B when `accumulate`.
-/// Row-major. Wide products (n much larger than m, the early-convolution shape on which
-/// Eigen's own OpenMP split collapses) are split by columns over parallel_for, each part
-/// running Eigen single-threaded; other shapes use Eigen's own parallelisation.
-inline void gemm(int m, int n, int k, const float* a, std::int64_t lda, const float* b,
-                 std::int64_t ldb, float* c, std::int64_t ldc, bool accumulate = false) {
+/// C (m×n, row stride ldc) = A (m×k, lda) · B (k×n), or C += A·B when `accumulate`. Row-major.
+/// Split over parallel_for by columns when the product is wide, by rows when it is tall; every
+/// part runs single-threaded (Eigen's own OpenMP split collapses on wide shapes).
+inline void gemm(int m, std::int64_t n, int k, const float* a, std::int64_t lda, const GemmB& b,
+                 float* c, std::int64_t ldc, bool accumulate = false) {
     if (m == 0 || n == 0)
         return;
     const int threads = thread_count();
-    if (threads > 1 && n >= 2 * m && n >= 256) {
-        const int parts = threads;
-        const int chunk = ((n + parts - 1) / parts + 15) / 16 * 16;
-        parallel_for(0, parts, [&](std::int64_t p) {
-            const int j0 = int(p) * chunk;
-            const int j1 = std::min(n, j0 + chunk);
-            if (j0 < j1)
-                detail::gemm_serial(m, j1 - j0, k, a, lda, b + j0, ldb, c + j0, ldc, accumulate);
+    constexpr int col_align = detail::tile_cols, row_align = detail::tile_rows;
+    if (threads > 1 && n >= 4 * col_align && n >= m) {
+        const std::int64_t chunk = detail::split_chunk(n, threads, col_align);
+        parallel_for(0, (n + chunk - 1) / chunk, [&](std::int64_t p) {
+            detail::gemm_serial(m, p * chunk, std::min(n, (p + 1) * chunk), k, a, lda, b, c, ldc,
+                                accumulate);
         });
         return;
     }
-    detail::gemm_serial(m, n, k, a, lda, b, ldb, c, ldc, accumulate);
+    if (threads > 1 && m >= 4 * row_align) {
+        const int chunk = int(detail::split_chunk(m, threads, row_align));
+        parallel_for(0, (m + chunk - 1) / chunk, [&](std::int64_t p) {
+            const int i0 = int(p) * chunk, i1 = std::min(m, i0 + chunk);
+            detail::gemm_serial(i1 - i0, 0, n, k, a + i0 * lda, lda, b, c + i0 * ldc, ldc,
+                                accumulate);
+        });
+        return;
+    }
+    detail::gemm_serial(m, 0, n, k, a, lda, b, c, ldc, accumulate);
+}
+
+/// C (m×n, ldc) = A (m×k, lda) · B (k×n, ldb) for plain row-major B (or C += A·B).
+inline void gemm(int m, int n, int k, const float* a, std::int64_t lda, const float* b,
+                 std::int64_t ldb, float* c, std::int64_t ldc, bool accumulate = false) {
+    gemm(m, std::int64_t(n), k, a, lda, GemmB{.data = b, .ld = ldb}, c, ldc, accumulate);
 }
 
 } // namespace spvloc::tensor

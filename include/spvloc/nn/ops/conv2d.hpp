@@ -1,7 +1,8 @@
 // SPDX-License-Identifier: Apache-2.0
 /// @file 2-D convolution (any square kernel, stride, zero padding, groups) on NCHW views:
-/// 1×1 as a plain GEMM, depth-wise directly, everything else as im2col + GEMM, batched over
-/// samples when the maps are small so that the GEMM stays wide.
+/// 1×1 as a plain GEMM, depth-wise directly, other stride-1 kernels as an implicit GEMM over
+/// the zero-padded input, the rest as im2col + GEMM; batched over samples when the maps are
+/// small so that the GEMM stays wide.
 #pragma once
 
 #include <algorithm>
@@ -128,6 +129,60 @@ inline void im2col(View4<const float> in, const Conv2dSpec& s, int c0, int cg, i
 /// Floats of im2col buffer a convolution may use (bounded so that big maps are tiled by rows).
 inline constexpr std::int64_t im2col_budget = std::int64_t(1) << 22;
 
+/// Stride-1 convolution as one implicit GEMM, without im2col: each sample is zero-padded once
+/// to hp×wp, and output row y, column x is computed at padded-grid column y·wp + x, so the B
+/// row of (channel c, tap i, j) is the padded input shifted by c·hp·wp + i·wp + j and every
+/// B panel is contiguous runs of it. The wp − ow columns per output row that wrap around the
+/// border are computed and dropped. Samples are processed in groups that keep the padded
+/// input and the GEMM output within im2col_budget floats.
+inline void conv2d_stride1(View4<const float> in, View4<float> out, const float* weight,
+                           const Conv2dSpec& s, const Epilogue& e, Workspace& ws) noexcept {
+    const int k = s.kernel, cin = s.in_channels, cout = s.out_channels;
+    const int hp = in.shape.h + 2 * s.padding, wp = in.shape.w + 2 * s.padding;
+    const int oh = out.shape.h, ow = out.shape.w;
+    const std::int64_t padded = std::int64_t(cin) * hp * wp; // floats per padded sample
+    const std::int64_t cols = std::int64_t(oh) * wp;         // GEMM columns per sample
+    const int kdim = cin * k * k;
+    const int group =
+        int(std::clamp<std::int64_t>(im2col_budget / (padded + cout * cols), 1, in.shape.n));
+
+    WorkspaceScope scope(ws);
+    // k − 1 floats of slack: the dropped columns of the last row read past the last plane.
+    float* xpad = ws.alloc(std::size_t(group * padded + k));
+    float* c = ws.alloc(std::size_t(std::int64_t(cout) * group * cols));
+    if (out.empty())
+        return;
+    std::fill(xpad, xpad + group * padded + k, 0.f);
+
+    for (int n0 = 0; n0 < in.shape.n; n0 += group) {
+        const int nb = std::min(group, in.shape.n - n0);
+        for_planes(std::int64_t(nb) * cin, std::int64_t(hp) * wp, [&](std::int64_t idx) {
+            const int b = int(idx / cin), ch = int(idx % cin);
+            const float* src = in.plane(n0 + b, ch);
+            float* dst = xpad + idx * hp * wp + std::int64_t(s.padding) * wp + s.padding;
+            for (int y = 0; y < in.shape.h; ++y)
+                std::copy_n(src + std::int64_t(y) * in.shape.w, in.shape.w,
+                            dst + std::int64_t(y) * wp);
+        });
+        const tensor::GemmB b{.data = xpad,
+                              .ld = std::int64_t(hp) * wp,
+                              .taps = k,
+                              .tap_pitch = wp,
+                              .group_cols = cols,
+                              .group_stride = padded};
+        tensor::gemm(cout, nb * cols, kdim, weight, kdim, b, c, nb * cols);
+        for_planes(std::int64_t(nb) * cout, std::int64_t(oh) * ow, [&](std::int64_t idx) {
+            const int b = int(idx / cout), oc = int(idx % cout);
+            const float* src = c + oc * nb * cols + b * cols;
+            float* dst = out.plane(n0 + b, oc);
+            for (int y = 0; y < oh; ++y)
+                std::copy_n(src + std::int64_t(y) * wp, ow, dst + std::int64_t(y) * ow);
+            const float* res = e.residual.empty() ? nullptr : e.residual.plane(n0 + b, oc);
+            apply_epilogue(dst, std::int64_t(oh) * ow, oc, e, res);
+        });
+    }
+}
+
 } // namespace detail
 
 /// out = epilogue(conv(in, weight)). `weight` is PyTorch's [out, in/groups, k, k] layout.
@@ -145,6 +200,10 @@ inline void conv2d(View4<const float> in, View4<float> out, const float* weight,
     const int cin_g = s.in_channels / s.groups, cout_g = s.out_channels / s.groups;
     const std::int64_t kdim = std::int64_t(cin_g) * s.kernel * s.kernel;
     const bool pointwise_conv = s.kernel == 1 && s.stride == 1 && s.padding == 0;
+    if (s.stride == 1 && s.kernel > 1 && s.groups == 1) {
+        detail::conv2d_stride1(in, out, weight, s, e, ws);
+        return;
+    }
 
     if (pointwise_conv && (ohw >= 256 || nbatch == 1)) {
         if (out.empty())

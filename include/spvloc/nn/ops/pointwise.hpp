@@ -8,6 +8,7 @@
 #include <cstdint>
 
 #include <spvloc/core/parallel.hpp>
+#include <spvloc/nn/ops/simd_math.hpp>
 #include <spvloc/tensor/view.hpp>
 
 namespace spvloc::nn {
@@ -67,6 +68,28 @@ template <class Fn> void for_planes(std::int64_t count, std::int64_t plane_size,
 }
 
 namespace detail {
+#if defined(__AVX512F__)
+/// True for the activations with a 16-lane form (tanh stays scalar: only the layout head's
+/// three output channels use it).
+template <Activation A> inline constexpr bool has_vector_form = A != Activation::tanh;
+
+/// act(x) on 16 lanes, the same formulas as activate<A>.
+template <Activation A> [[nodiscard]] inline __m512 activate_lanes(__m512 x) noexcept {
+    const __m512 zero = _mm512_setzero_ps(), one = _mm512_set1_ps(1.f);
+    if constexpr (A == Activation::relu)
+        return _mm512_max_ps(x, zero);
+    else if constexpr (A == Activation::silu)
+        return _mm512_div_ps(x, _mm512_add_ps(one, simd::exp(_mm512_sub_ps(zero, x))));
+    else if constexpr (A == Activation::elu)
+        return _mm512_mask_blend_ps(_mm512_cmp_ps_mask(x, zero, _CMP_GT_OQ),
+                                    simd::expm1(_mm512_min_ps(x, zero)), x);
+    else if constexpr (A == Activation::sigmoid)
+        return _mm512_div_ps(one, _mm512_add_ps(one, simd::exp(_mm512_sub_ps(zero, x))));
+    else
+        return x;
+}
+#endif
+
 template <Activation A>
 inline void epilogue_plane(float* v, std::int64_t count, float bias, const float* residual,
                            bool residual_after, const float* scale, const float* shift) noexcept {
@@ -74,7 +97,23 @@ inline void epilogue_plane(float* v, std::int64_t count, float bias, const float
     const float t = shift ? *shift : 0.f;
     const float* before = residual_after ? nullptr : residual;
     const float* after = residual_after ? residual : nullptr;
-    for (std::int64_t i = 0; i < count; ++i) {
+    std::int64_t i = 0;
+#if defined(__AVX512F__)
+    if constexpr (has_vector_form<A>) {
+        const __m512 vb = _mm512_set1_ps(bias), vs = _mm512_set1_ps(s), vt = _mm512_set1_ps(t);
+        for (; i < count; i += 16) {
+            const auto m = __mmask16(count - i >= 16 ? 0xffff : (1u << (count - i)) - 1u);
+            __m512 x = _mm512_add_ps(_mm512_maskz_loadu_ps(m, v + i), vb);
+            if (before)
+                x = _mm512_add_ps(x, _mm512_maskz_loadu_ps(m, before + i));
+            x = activate_lanes<A>(x);
+            if (after)
+                x = _mm512_add_ps(x, _mm512_maskz_loadu_ps(m, after + i));
+            _mm512_mask_storeu_ps(v + i, m, _mm512_fmadd_ps(x, vs, vt));
+        }
+    }
+#endif
+    for (; i < count; ++i) {
         float x = v[i] + bias;
         if (before)
             x += before[i];
