@@ -12,6 +12,7 @@ option(SPVLOC_USE_OPENMP "Parallelise with OpenMP" ON)
 option(SPVLOC_WITH_STB "Provide spvloc::image_io (stb)" ON)
 option(SPVLOC_SANITIZE "Build tests and tools with ASan + UBSan" OFF)
 option(SPVLOC_WERROR "Treat warnings as errors in the project's own targets" OFF)
+option(SPVLOC_NATIVE "Build the project's own binaries with -march=native" ON)
 
 if(PROJECT_IS_TOP_LEVEL)
   if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
@@ -54,20 +55,26 @@ if(SPVLOC_WITH_STB)
   target_link_libraries(spvloc_image_io INTERFACE spvloc PkgConfig::stb)
 endif()
 
-# Internal: warnings for the project's own binaries only.
-add_library(spvloc_warnings INTERFACE)
-target_compile_options(spvloc_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow
-  $<$<BOOL:${SPVLOC_WERROR}>:-Werror>)
-if(SPVLOC_SANITIZE)
-  target_compile_options(spvloc_warnings INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer
-    -fno-sanitize-recover=undefined)
-  target_link_options(spvloc_warnings INTERFACE -fsanitize=address,undefined)
-endif()
-
-# Opt-in: tune for this CPU (benchmarks and tools only, never the library interface).
+# Opt-in: tune for this CPU (never part of the library interface).
 add_library(spvloc_native INTERFACE)
 add_library(spvloc::native ALIAS spvloc_native)
 target_compile_options(spvloc_native INTERFACE -march=native)
+
+# Internal: flags of the project's own binaries (tests, tools, benchmarks, the python module):
+# warnings, sanitizers, and with SPVLOC_NATIVE this CPU's instruction set, so that the tests
+# exercise the same (AVX-512) kernels the tools run. tests/ also builds the kernel tests
+# without it, for the portable paths.
+add_library(spvloc_project_flags INTERFACE)
+target_compile_options(spvloc_project_flags INTERFACE -Wall -Wextra -Wpedantic -Wshadow
+  $<$<BOOL:${SPVLOC_WERROR}>:-Werror>)
+if(SPVLOC_SANITIZE)
+  target_compile_options(spvloc_project_flags INTERFACE -fsanitize=address,undefined
+    -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  target_link_options(spvloc_project_flags INTERFACE -fsanitize=address,undefined)
+endif()
+if(SPVLOC_NATIVE)
+  target_link_libraries(spvloc_project_flags INTERFACE spvloc_native)
+endif()
 
 if(SPVLOC_BUILD_TESTS)
   enable_testing()

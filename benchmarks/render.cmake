@@ -2,7 +2,7 @@
 find_package(embree 3 QUIET)
 if(embree_FOUND)
   add_executable(spvloc_bench_render_embree ${CMAKE_CURRENT_SOURCE_DIR}/render_vs_embree.cpp)
-  target_link_libraries(spvloc_bench_render_embree PRIVATE spvloc spvloc::native spvloc_warnings
+  target_link_libraries(spvloc_bench_render_embree PRIVATE spvloc spvloc::native spvloc_project_flags
     embree)
   if(TARGET spvloc::image_io)
     target_link_libraries(spvloc_bench_render_embree PRIVATE spvloc::image_io)

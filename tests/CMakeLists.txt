@@ -2,7 +2,7 @@
 find_package(doctest REQUIRED)
 
 add_library(spvloc_test_main OBJECT main.cpp)
-target_link_libraries(spvloc_test_main PUBLIC spvloc doctest::doctest spvloc_warnings)
+target_link_libraries(spvloc_test_main PUBLIC spvloc doctest::doctest spvloc_project_flags)
 
 set(SPVLOC_TEST_DATA_DIR ${CMAKE_CURRENT_SOURCE_DIR}/data)
 set(SPVLOC_TEST_OUTPUT_DIR ${PROJECT_BINARY_DIR}/test-output)
@@ -17,7 +17,7 @@ foreach(module IN LISTS spvloc_test_modules)
   endif()
   set(target spvloc_tests_${module})
   add_executable(${target} ${module_sources})
-  target_link_libraries(${target} PRIVATE spvloc_test_main spvloc doctest::doctest spvloc_warnings)
+  target_link_libraries(${target} PRIVATE spvloc_test_main spvloc doctest::doctest spvloc_project_flags)
   if(TARGET spvloc::image_io)
     target_link_libraries(${target} PRIVATE spvloc::image_io)
   endif()
@@ -31,6 +31,15 @@ foreach(module IN LISTS spvloc_test_modules)
   include(${CMAKE_CURRENT_SOURCE_DIR}/${module}/tests.cmake OPTIONAL)
 endforeach()
 
+# The kernel tests once more for the baseline instruction set: the portable (Eigen, scalar)
+# paths that the -march=native binaries above do not take.
+if(SPVLOC_NATIVE)
+  add_executable(spvloc_tests_portable main.cpp tensor/test_tensor.cpp nn/test_ops.cpp)
+  target_link_libraries(spvloc_tests_portable PRIVATE spvloc doctest::doctest)
+  target_compile_options(spvloc_tests_portable PRIVATE -Wall -Wextra -Wpedantic -Wshadow)
+  add_test(NAME portable_kernels COMMAND spvloc_tests_portable)
+endif()
+
 # Header self-containment: one translation unit per public header.
 file(GLOB_RECURSE spvloc_public_headers CONFIGURE_DEPENDS RELATIVE ${PROJECT_SOURCE_DIR}/include
   ${PROJECT_SOURCE_DIR}/include/spvloc/*.hpp)
@@ -42,7 +51,7 @@ foreach(header IN LISTS spvloc_public_headers)
   list(APPEND header_sources ${tu})
 endforeach()
 add_library(spvloc_header_check OBJECT ${header_sources})
-target_link_libraries(spvloc_header_check PRIVATE spvloc spvloc_warnings)
+target_link_libraries(spvloc_header_check PRIVATE spvloc spvloc_project_flags)
 if(TARGET spvloc::image_io)
   target_link_libraries(spvloc_header_check PRIVATE spvloc::image_io)
 endif()

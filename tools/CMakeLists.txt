@@ -3,7 +3,7 @@ file(GLOB spvloc_command_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/c
 add_executable(spvloc_cli spvloc.cpp ${spvloc_command_sources})
 set_target_properties(spvloc_cli PROPERTIES OUTPUT_NAME spvloc)
 target_include_directories(spvloc_cli PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(spvloc_cli PRIVATE spvloc spvloc_warnings)
+target_link_libraries(spvloc_cli PRIVATE spvloc spvloc_project_flags)
 if(TARGET spvloc::image_io)
   target_link_libraries(spvloc_cli PRIVATE spvloc::image_io)
 endif()

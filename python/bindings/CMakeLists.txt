@@ -2,7 +2,7 @@
 # training-sample synthesis). Built for /usr/bin/python3 with Debian's pybind11.
 find_package(pybind11 CONFIG REQUIRED)
 pybind11_add_module(spvloc_py module.cpp)
-target_link_libraries(spvloc_py PRIVATE spvloc::spvloc spvloc_warnings)
+target_link_libraries(spvloc_py PRIVATE spvloc::spvloc spvloc_project_flags)
 # Placed where the training package looks for it (spvloc_train/data.py: <build>/python).
 set_target_properties(spvloc_py PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/python)
 

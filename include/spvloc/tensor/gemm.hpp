@@ -79,11 +79,16 @@ inline void gemm_eigen(int m, std::int64_t j0, std::int64_t j1, int k, const flo
         gemm_eigen(m, n, k, a, lda, b.data + j0, b.ld, c + j0, ldc, accumulate);
         return;
     }
+    // Gathered in column slices of at most 2^20 floats, however large k·n.
+    const int slice = std::clamp((1 << 20) / std::max(k, 1), 1, n);
     thread_local std::vector<float> dense;
-    dense.resize(std::size_t(k) * std::size_t(n));
-    for (int p = 0; p < k; ++p)
-        b.copy_row(p, j0, n, dense.data() + std::int64_t(p) * n);
-    gemm_eigen(m, n, k, a, lda, dense.data(), n, c + j0, ldc, accumulate);
+    dense.resize(std::size_t(k) * std::size_t(slice));
+    for (int j = 0; j < n; j += slice) {
+        const int w = std::min(slice, n - j);
+        for (int p = 0; p < k; ++p)
+            b.copy_row(p, j0 + j, w, dense.data() + std::int64_t(p) * w);
+        gemm_eigen(m, w, k, a, lda, dense.data(), w, c + j0 + j, ldc, accumulate);
+    }
 }
 
 /// Register tile of the blocked kernel (rows of A × columns of B); also the alignment of the
@@ -110,14 +115,40 @@ inline void pack_a(int m, int k, const float* a, std::int64_t lda, float* dst) n
 }
 
 /// Rows [p0, p0 + k) × cols [j0, j0 + n) of B into nr-column panels, k-major, zero columns
-/// past n.
+/// past n. Row pointers and each panel's runs of contiguous columns are found once, so the
+/// inner loop is masked 16-lane copies.
 inline void pack_b(const GemmB& b, int p0, int k, std::int64_t j0, int n, float* dst) noexcept {
+    const float* rows[kc];
+    for (int p = 0; p < k; ++p)
+        rows[p] = b.row(p0 + p);
+    struct Run {
+        std::int64_t offset; // from the row pointer
+        int at, len;         // position in the panel, columns
+    };
     for (int j = 0; j < n; j += nr) {
         const int cols = std::min(nr, n - j);
-        for (int p = 0; p < k; ++p, dst += nr) {
-            b.copy_row(p0 + p, j0 + j, cols, dst);
-            std::fill(dst + cols, dst + nr, 0.f);
+        Run runs[nr + 1];
+        int count = 0;
+        for (int at = 0; at < cols;) {
+            const std::int64_t col = j0 + j + at, g = col / b.group_cols, q = col % b.group_cols;
+            const int len = int(std::min<std::int64_t>(cols - at, b.group_cols - q));
+            runs[count++] = {g * b.group_stride + q, at, len};
+            at += len;
         }
+        runs[count++] = {0, cols, nr - cols}; // zero padding: a run read through an empty mask
+        for (int p = 0; p < k; ++p, dst += nr)
+            for (int r = 0; r < count; ++r) {
+                const Run& run = runs[r];
+                const float* src = rows[p] + run.offset;
+                const bool zero = r == count - 1;
+                for (int o = 0; o < run.len; o += 16) {
+                    const int left = std::min(16, run.len - o);
+                    const auto mask = __mmask16((1u << left) - 1u);
+                    const __m512 v =
+                        zero ? _mm512_setzero_ps() : _mm512_maskz_loadu_ps(mask, src + o);
+                    _mm512_mask_storeu_ps(dst + run.at + o, mask, v);
+                }
+            }
     }
 }
 

@@ -6,6 +6,7 @@
 
 #if defined(__AVX512F__)
 #include <immintrin.h>
+#include <initializer_list>
 
 namespace spvloc::nn::simd {
 
