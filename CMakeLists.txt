@@ -74,6 +74,10 @@ if(SPVLOC_SANITIZE)
 endif()
 if(SPVLOC_NATIVE)
   target_link_libraries(spvloc_project_flags INTERFACE spvloc_native)
+  # GCC 12 flags _mm512_undefined_ps() inside its own AVX-512 headers (GCC bug 105593) at
+  # every Eigen packet instantiation; the false positive drowns real warnings.
+  target_compile_options(spvloc_project_flags INTERFACE
+    $<$<AND:$<CXX_COMPILER_ID:GNU>,$<VERSION_LESS:$<CXX_COMPILER_VERSION>,13>>:-Wno-maybe-uninitialized>)
 endif()
 
 if(SPVLOC_BUILD_TESTS)

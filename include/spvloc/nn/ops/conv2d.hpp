@@ -164,13 +164,13 @@ inline void conv2d_stride1(View4<const float> in, View4<float> out, const float*
                 std::copy_n(src + std::int64_t(y) * in.shape.w, in.shape.w,
                             dst + std::int64_t(y) * wp);
         });
-        const tensor::GemmB b{.data = xpad,
-                              .ld = std::int64_t(hp) * wp,
-                              .taps = k,
-                              .tap_pitch = wp,
-                              .group_cols = cols,
-                              .group_stride = padded};
-        tensor::gemm(cout, nb * cols, kdim, weight, kdim, b, c, nb * cols);
+        const tensor::GemmB shifted{.data = xpad,
+                                    .ld = std::int64_t(hp) * wp,
+                                    .taps = k,
+                                    .tap_pitch = wp,
+                                    .group_cols = cols,
+                                    .group_stride = padded};
+        tensor::gemm(cout, nb * cols, kdim, weight, kdim, shifted, c, nb * cols);
         for_planes(std::int64_t(nb) * cout, std::int64_t(oh) * ow, [&](std::int64_t idx) {
             const int b = int(idx / cout), oc = int(idx % cout);
             const float* src = c + oc * nb * cols + b * cols;
