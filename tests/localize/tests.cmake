@@ -35,6 +35,11 @@ if(SPVLOC_BUILD_TOOLS)
     set_tests_properties(localize_cli_${name} PROPERTIES
       FIXTURES_REQUIRED "localize_cli_data;localize_cli_cache" PASS_REGULAR_EXPRESSION "${regex}")
   endforeach()
+  # The module's own suite (test `localize`) runs the "CLI fixtures" case too and rewrites the
+  # files while the CLI cases read them: never run them at the same time.
+  list(TRANSFORM loc_cases REPLACE "^([^|]*)\\|.*" "localize_cli_\\1" OUTPUT_VARIABLE loc_case_tests)
+  set_tests_properties(localize localize_cli_fixtures localize_cli_prepare ${loc_case_tests}
+    PROPERTIES RESOURCE_LOCK localize_cli_files)
 endif()
 
 # The shipped model (models/README.md) on a small fixed test set: 6 homes with seeds
