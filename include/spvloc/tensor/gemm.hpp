@@ -39,17 +39,22 @@ struct GemmB {
         const int per_channel = taps * taps;
         return data + (p / per_channel) * ld + (p / taps % taps) * tap_pitch + p % taps;
     }
+    /// Calls fn(offset, at, len) for each run of columns [j, j + count) that is contiguous in
+    /// memory: the `len` columns from position `at` lie at row(p) + offset, for every row p.
+    template <class Fn> void for_each_run(std::int64_t j, int count, Fn&& fn) const {
+        for (int at = 0; at < count;) {
+            const std::int64_t col = j + at, g = col / group_cols, q = col % group_cols;
+            const int len = int(std::min<std::int64_t>(count - at, group_cols - q));
+            fn(g * group_stride + q, at, len);
+            at += len;
+        }
+    }
     /// Copies columns [j, j + count) of row p to dst.
     void copy_row(int p, std::int64_t j, int count, float* dst) const noexcept {
         const float* r = row(p);
-        while (count > 0) {
-            const std::int64_t g = j / group_cols, q = j % group_cols;
-            const int len = int(std::min<std::int64_t>(count, group_cols - q));
-            std::memcpy(dst, r + g * group_stride + q, std::size_t(len) * sizeof(float));
-            dst += len;
-            j += len;
-            count -= len;
-        }
+        for_each_run(j, count, [&](std::int64_t offset, int at, int len) {
+            std::memcpy(dst + at, r + offset, std::size_t(len) * sizeof(float));
+        });
     }
 };
 
@@ -129,12 +134,9 @@ inline void pack_b(const GemmB& b, int p0, int k, std::int64_t j0, int n, float*
         const int cols = std::min(nr, n - j);
         Run runs[nr + 1];
         int count = 0;
-        for (int at = 0; at < cols;) {
-            const std::int64_t col = j0 + j + at, g = col / b.group_cols, q = col % b.group_cols;
-            const int len = int(std::min<std::int64_t>(cols - at, b.group_cols - q));
-            runs[count++] = {g * b.group_stride + q, at, len};
-            at += len;
-        }
+        b.for_each_run(j0 + j, cols, [&](std::int64_t offset, int at, int len) {
+            runs[count++] = {offset, at, len};
+        });
         runs[count++] = {0, cols, nr - cols}; // zero padding: a run read through an empty mask
         for (int p = 0; p < k; ++p, dst += nr)
             for (int r = 0; r < count; ++r) {
