@@ -60,13 +60,17 @@ add_library(spvloc_native INTERFACE)
 add_library(spvloc::native ALIAS spvloc_native)
 target_compile_options(spvloc_native INTERFACE -march=native)
 
+# Internal: the warnings of every binary of the project.
+add_library(spvloc_warnings INTERFACE)
+target_compile_options(spvloc_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow
+  $<$<BOOL:${SPVLOC_WERROR}>:-Werror>)
+
 # Internal: flags of the project's own binaries (tests, tools, benchmarks, the python module):
 # warnings, sanitizers, and with SPVLOC_NATIVE this CPU's instruction set, so that the tests
 # exercise the same (AVX-512) kernels the tools run. tests/ also builds the kernel tests
 # without it, for the portable paths.
 add_library(spvloc_project_flags INTERFACE)
-target_compile_options(spvloc_project_flags INTERFACE -Wall -Wextra -Wpedantic -Wshadow
-  $<$<BOOL:${SPVLOC_WERROR}>:-Werror>)
+target_link_libraries(spvloc_project_flags INTERFACE spvloc_warnings)
 if(SPVLOC_SANITIZE)
   target_compile_options(spvloc_project_flags INTERFACE -fsanitize=address,undefined
     -fno-omit-frame-pointer -fno-sanitize-recover=undefined)

@@ -35,8 +35,7 @@ endforeach()
 # paths that the -march=native binaries above do not take.
 if(SPVLOC_NATIVE)
   add_executable(spvloc_tests_portable main.cpp tensor/test_tensor.cpp nn/test_ops.cpp)
-  target_link_libraries(spvloc_tests_portable PRIVATE spvloc doctest::doctest)
-  target_compile_options(spvloc_tests_portable PRIVATE -Wall -Wextra -Wpedantic -Wshadow)
+  target_link_libraries(spvloc_tests_portable PRIVATE spvloc doctest::doctest spvloc_warnings)
   add_test(NAME portable_kernels COMMAND spvloc_tests_portable)
 endif()
 

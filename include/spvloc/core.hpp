@@ -5,5 +5,6 @@
 #include <spvloc/core/assert.hpp>
 #include <spvloc/core/error.hpp>
 #include <spvloc/core/parallel.hpp>
+#include <spvloc/core/simd.hpp>
 #include <spvloc/core/units.hpp>
 #include <spvloc/version.hpp>

@@ -6,8 +6,8 @@ data:
   train_seed_start: 0
   train_homes: 1000000        # training homes: seeds [0, 1e6)
   val_seed_start: 10000000    # validation homes: seeds [1e7, 1e7 + val_homes), disjoint
-  val_homes: 8
-  val_queries_per_home: 4
+  val_homes: 16
+  val_queries_per_home: 8
   val_grid_step_m: 1.2        # reference grid of each validation home (absolute z)
   val_grid_height_m: 1.4
   furnished_prob: 0.5

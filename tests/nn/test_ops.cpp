@@ -268,6 +268,24 @@ TEST_SUITE("nn") {
                              spvloc::shape_error);
     }
 
+    TEST_CASE("nn/weights: errors name the file of a source that has one") {
+        struct FileSource : MapSource {
+            [[nodiscard]] std::string path() const { return "dir/w.safetensors"; }
+        };
+        FileSource src;
+        src.tensors["x.weight"] = {{2, 3}, std::vector<float>(6)};
+        const nn::Weights w(src);
+        nn::Linear ok(3, 2);
+        CHECK_THROWS_WITH_AS(ok.bind(w["x"]),
+                             "weights 'dir/w.safetensors': missing tensor 'x.bias' (expected "
+                             "shape [2])",
+                             spvloc::config_error);
+        nn::Linear wrong(2, 3);
+        CHECK_THROWS_WITH_AS(wrong.bind(w["x"]), doctest::Contains("weights 'dir/w.safetensors'"),
+                             spvloc::shape_error);
+        CHECK(nn::describe_source(MapSource{}) == "weights");
+    }
+
     TEST_CASE("nn/resize: bilinear and nearest follow torch.nn.functional.interpolate") {
         // Reference values from torch 1.13: F.interpolate(x, size=..., mode=...,
         // align_corners=False).

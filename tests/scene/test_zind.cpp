@@ -92,6 +92,22 @@ TEST_SUITE("scene") {
                         spvloc::format_error);
     }
 
+    TEST_CASE("scene/zind: an image path outside the tour folder is refused, naming the field") {
+        CHECK(is_inside_tour("panos/a.jpg"));
+        CHECK(is_inside_tour("./panos/a..b.jpg"));
+        CHECK_FALSE(is_inside_tour(""));
+        CHECK_FALSE(is_inside_tour("/etc/passwd"));
+        CHECK_FALSE(is_inside_tour("../other/panos/a.jpg"));
+        CHECK_FALSE(is_inside_tour("panos/../../a.jpg"));
+        for (const char* bad : {"/tmp/a.png", "panos/../../a.png"}) {
+            auto doc = tour_json();
+            doc["merger"]["floor_01"]["complete_room_1"]["partial_room_2"]["pano_3"]["image_path"] =
+                bad;
+            CHECK_THROWS_WITH_AS((void)convert_zind_floor(doc, "tour.json", "floor_01"),
+                                 doctest::Contains("pano_3.image_path"), spvloc::format_error);
+        }
+    }
+
     TEST_CASE("scene/zind: panorama yaw re-rotation shifts columns") {
         // 4 columns of one row, values 0, 10, 20, 30; +90 degrees shifts by one column.
         const std::vector<std::uint8_t> in{0, 10, 20, 30};

@@ -79,7 +79,7 @@ template <NetworkConfig Config> class SpvlocNetwork {
         if constexpr (HasMetadata<S>) {
             const auto arch = source.metadata("architecture");
             if (arch && *arch != Config::name)
-                throw config_error("weights are for architecture '" + *arch +
+                throw config_error(describe_source(source) + " are for architecture '" + *arch +
                                    "' but the network is configured as '" +
                                    std::string(Config::name) + "'");
         }

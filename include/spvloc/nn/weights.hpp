@@ -24,6 +24,20 @@ concept WeightSource = requires(const S& s, std::string_view name) {
     { s.find(name) } -> std::convertible_to<std::optional<tensor::WeightView>>;
 };
 
+/// A weight source that knows the file it was read from (io::SafeTensors does).
+template <class S>
+concept HasPath = requires(const S& s) {
+    { s.path() } -> std::convertible_to<std::string>;
+};
+
+/// How error messages name a weight source: "weights 'FILE'" when it has a path, else "weights".
+template <WeightSource S> [[nodiscard]] std::string describe_source(const S& source) {
+    if constexpr (HasPath<S>)
+        return "weights '" + std::string(source.path()) + "'";
+    else
+        return "weights";
+}
+
 /// Type-erased WeightSource plus a name prefix, so that layers bind without being templates.
 class Weights {
   public:
@@ -31,7 +45,8 @@ class Weights {
     explicit Weights(const S& source)
         : find_([&source](std::string_view n) -> std::optional<tensor::WeightView> {
               return source.find(n);
-          }) {}
+          }),
+          source_name_(describe_source(source)) {}
 
     /// The same source with `prefix` + "." appended to the current prefix.
     [[nodiscard]] Weights operator[](std::string_view prefix) const {
@@ -47,16 +62,16 @@ class Weights {
     }
 
     /// Copy of the tensor `name`; throws config_error if it is missing and shape_error if its
-    /// shape differs from `shape` (both messages name the key and the shapes).
+    /// shape differs from `shape` (both messages name the file, the key and the shapes).
     [[nodiscard]] std::vector<float> load(std::string_view name,
                                           std::vector<std::int64_t> shape) const {
         const std::string k = key(name);
         const auto found = find_(k);
         if (!found)
-            throw config_error("weights: missing tensor '" + k + "' (expected shape " +
+            throw config_error(source_name_ + ": missing tensor '" + k + "' (expected shape " +
                                tensor::shape_string(shape) + ")");
         if (!std::equal(found->shape.begin(), found->shape.end(), shape.begin(), shape.end()))
-            throw shape_error("weights: tensor '" + k + "' has shape " +
+            throw shape_error(source_name_ + ": tensor '" + k + "' has shape " +
                               tensor::shape_string(found->shape) + ", expected " +
                               tensor::shape_string(shape));
         return {found->data.begin(), found->data.end()};
@@ -64,6 +79,7 @@ class Weights {
 
   private:
     std::function<std::optional<tensor::WeightView>(std::string_view)> find_;
+    std::string source_name_;
     std::string prefix_;
 };
 

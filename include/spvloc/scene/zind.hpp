@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <filesystem>
 #include <map>
 #include <numeric>
 #include <string>
@@ -37,6 +38,16 @@ struct ZindFloor {
     Scene scene;
     std::vector<ZindPanorama> panoramas; ///< same order as scene.panoramas
 };
+
+/// Is `image_path` relative and free of ".." components, so that it cannot name a file outside
+/// the tour folder (convert-zind reads the image it names)?
+[[nodiscard]] inline bool is_inside_tour(const std::string& image_path) {
+    const std::filesystem::path p(image_path);
+    if (p.empty() || p.is_absolute() || p.has_root_name() || p.has_root_directory())
+        return false;
+    return std::none_of(p.begin(), p.end(),
+                        [](const std::filesystem::path& c) { return c == ".."; });
+}
 
 /// The floor names of a tour (keys of `merger`), sorted.
 [[nodiscard]] inline std::vector<std::string> zind_floor_names(const nlohmann::json& doc,
@@ -113,6 +124,9 @@ struct ZindFloor {
                 Panorama p;
                 const std::string image =
                     r.string(r.get(pano, "image_path", where), where + ".image_path");
+                if (!is_inside_tour(image))
+                    r.fail(where + ".image_path",
+                           "'" + image + "' is not a relative path inside the tour folder");
                 std::string stem = image.substr(image.find_last_of('/') + 1);
                 stem = stem.substr(0, stem.find_last_of('.'));
                 p.id = stem;

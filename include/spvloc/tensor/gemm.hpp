@@ -17,6 +17,7 @@
 #endif
 
 #include <spvloc/core/parallel.hpp>
+#include <spvloc/core/simd.hpp>
 
 namespace spvloc::tensor {
 
@@ -144,8 +145,7 @@ inline void pack_b(const GemmB& b, int p0, int k, std::int64_t j0, int n, float*
                 const float* src = rows[p] + run.offset;
                 const bool zero = r == count - 1;
                 for (int o = 0; o < run.len; o += 16) {
-                    const int left = std::min(16, run.len - o);
-                    const auto mask = __mmask16((1u << left) - 1u);
+                    const __mmask16 mask = simd::first_lanes(run.len - o);
                     const __m512 v =
                         zero ? _mm512_setzero_ps() : _mm512_maskz_loadu_ps(mask, src + o);
                     _mm512_mask_storeu_ps(dst + run.at + o, mask, v);
@@ -174,8 +174,7 @@ inline void micro_kernel(int k, const float* __restrict ap, const float* __restr
     }
     for (int r = 0; r < rows; ++r)
         for (int v = 0; v < vecs; ++v) {
-            const int left = std::clamp(cols - 16 * v, 0, 16);
-            const auto mask = __mmask16((1u << left) - 1u);
+            const __mmask16 mask = simd::first_lanes(cols - 16 * v);
             float* dst = c + r * ldc + 16 * v;
             const __m512 sum =
                 accumulate ? _mm512_add_ps(_mm512_maskz_loadu_ps(mask, dst), acc[r][v]) : acc[r][v];

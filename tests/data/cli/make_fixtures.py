@@ -88,3 +88,8 @@ floor = next(iter(zind["scale_meters_per_coordinate"]))
 zind["scale_meters_per_coordinate"][floor] = 1e999
 os.makedirs(os.path.join(HERE, "tour_inf", "0007"), exist_ok=True)
 write("tour_inf/0007/zind_data.json", json.dumps(zind).replace("Infinity", "1e999"))
+# A tour whose image_path leaves the tour folder (it must be refused, not read).
+os.makedirs(os.path.join(HERE, "tour_escape", "0008"), exist_ok=True)
+escape = open(os.path.join(DATA, "scene", "zind_tour", "0001", "zind_data.json")).read()
+write("tour_escape/0008/zind_data.json",
+      escape.replace("panos/floor_01_partial_room_00_pano_0.png", "../../gray8.png"))

@@ -8,6 +8,7 @@
 #include <cstdint>
 
 #include <spvloc/core/parallel.hpp>
+#include <spvloc/core/simd.hpp>
 #include <spvloc/nn/ops/simd_math.hpp>
 #include <spvloc/tensor/view.hpp>
 
@@ -102,7 +103,7 @@ inline void epilogue_plane(float* v, std::int64_t count, float bias, const float
     if constexpr (has_vector_form<A>) {
         const __m512 vb = _mm512_set1_ps(bias), vs = _mm512_set1_ps(s), vt = _mm512_set1_ps(t);
         for (; i < count; i += 16) {
-            const auto m = __mmask16(count - i >= 16 ? 0xffff : (1u << (count - i)) - 1u);
+            const __mmask16 m = simd::first_lanes(count - i);
             __m512 x = _mm512_add_ps(_mm512_maskz_loadu_ps(m, v + i), vb);
             if (before)
                 x = _mm512_add_ps(x, _mm512_maskz_loadu_ps(m, before + i));

@@ -8,7 +8,7 @@
 #include <immintrin.h>
 #include <initializer_list>
 
-namespace spvloc::nn::simd {
+namespace spvloc::simd {
 
 /// x = n·ln2 + r with |r| ≤ ln2/2; returns expm1(r) by its Taylor series to r⁸ (error < 3e-10
 /// relative on that interval) and n.
@@ -43,5 +43,5 @@ inline __m512 expm1(__m512 x) noexcept {
     return _mm512_mask_blend_ps(n_zero, scaled, em1);
 }
 
-} // namespace spvloc::nn::simd
+} // namespace spvloc::simd
 #endif
