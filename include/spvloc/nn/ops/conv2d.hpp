@@ -152,22 +152,17 @@ inline void conv2d_stride1(View4<const float> in, View4<float> out, const float*
     float* c = ws.alloc(std::size_t(std::int64_t(cout) * group * cols));
     if (out.empty())
         return;
-    std::fill_n(xpad + group * padded, k, 0.f);
+    std::fill(xpad, xpad + group * padded + k, 0.f);
 
     for (int n0 = 0; n0 < in.shape.n; n0 += group) {
         const int nb = std::min(group, in.shape.n - n0);
-        // One pass per padded plane: zero border, copied rows.
         for_planes(std::int64_t(nb) * cin, std::int64_t(hp) * wp, [&](std::int64_t idx) {
-            const int b = int(idx / cin), ch = int(idx % cin), p = s.padding, w = in.shape.w;
+            const int b = int(idx / cin), ch = int(idx % cin);
             const float* src = in.plane(n0 + b, ch);
-            float* plane = xpad + idx * hp * wp;
-            float* row = plane + std::int64_t(p) * wp + p;
-            std::fill(plane, row, 0.f); // top rows and the first left pad
-            for (int y = 0; y < in.shape.h; ++y, row += wp) {
-                std::copy_n(src + std::int64_t(y) * w, w, row);
-                std::fill_n(row + w, 2 * p, 0.f); // this row's right pad, the next one's left
-            }
-            std::fill(row, plane + std::int64_t(hp) * wp, 0.f); // the rest of the bottom rows
+            float* dst = xpad + idx * hp * wp + std::int64_t(s.padding) * wp + s.padding;
+            for (int y = 0; y < in.shape.h; ++y)
+                std::copy_n(src + std::int64_t(y) * in.shape.w, in.shape.w,
+                            dst + std::int64_t(y) * wp);
         });
         const tensor::GemmB shifted{.data = xpad,
                                     .ld = std::int64_t(hp) * wp,
