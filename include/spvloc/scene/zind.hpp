@@ -43,7 +43,7 @@ struct ZindFloor {
 /// the tour folder (convert-zind reads the image it names)?
 [[nodiscard]] inline bool is_inside_tour(const std::string& image_path) {
     const std::filesystem::path p(image_path);
-    if (p.empty() || p.is_absolute() || p.has_root_name() || p.has_root_directory())
+    if (p.empty() || p.has_root_path()) // "/x", and "C:x" or "C:\\x" on Windows
         return false;
     return std::none_of(p.begin(), p.end(),
                         [](const std::filesystem::path& c) { return c == ".."; });
