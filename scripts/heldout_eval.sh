@@ -2,8 +2,9 @@
 # Held-out evaluation of a model (models/README.md): generates the test homes (seeds 20000000…,
 # disjoint from training and validation), cuts the FoV 90° / pitch-roll ±10° test set and runs
 # `spvloc eval` without and with one refinement iteration, writing OUT/eval_refine{0,1}.json.
-#   scripts/heldout_eval.sh MODEL OUT [HOMES=24] [THREADS=2]
-# Homes and the test set are kept in OUT and reused by later runs.
+#   [HELDOUT_DATA=DIR] scripts/heldout_eval.sh MODEL OUT [HOMES=24] [THREADS=2]
+# Homes and the test set are kept in HELDOUT_DATA (default OUT) and reused by later runs, so
+# several models can be scored on one generated set.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 if [[ $# -lt 2 ]]; then
@@ -12,15 +13,16 @@ if [[ $# -lt 2 ]]; then
 fi
 model=$1 out=$2 homes=${3:-24} threads=${4:-2}
 spvloc=build/bin/spvloc
-mkdir -p "$out"
+data=${HELDOUT_DATA:-$out}
+mkdir -p "$out" "$data"
 scenes=()
 for ((i = 0; i < homes; ++i)); do
   s=$((20000000 + i))
-  [[ -f "$out/home_$s/annotation_3d.json" ]] ||
-    "$spvloc" synth --seed "$s" --furnished --out "$out/home_$s" >/dev/null
-  scenes+=("$out/home_$s")
+  [[ -f "$data/home_$s/annotation_3d.json" ]] ||
+    "$spvloc" synth --seed "$s" --furnished --out "$data/home_$s" >/dev/null
+  scenes+=("$data/home_$s")
 done
-set_dir="$out/testset_90_10_10"
+set_dir="$data/testset_90_10_10"
 [[ -f "$set_dir/testset.csv" ]] ||
   "$spvloc" testset "${scenes[@]}" --out "$set_dir" --fov 90 --pitch-range 10 --roll-range 10 \
     --per-pano 2 --furniture both --seed 1
