@@ -50,6 +50,10 @@ DEFAULTS = {
         # NHWC activations: mkldnn runs the few-channel full-resolution convolutions of the
         # mini mask decoder and panorama stem 2-4x faster (training step 5.2 -> 2.4 s CPU).
         "channels_last": True,
+        # bfloat16 autocast for the training forward pass: convolutions and matmuls in bf16,
+        # weights, losses, gradients' accumulation and Adam in fp32. On AVX512-BF16 CPUs a
+        # mini step is 2.6x faster; validation and the export stay fp32.
+        "bf16": False,
     },
 }
 
@@ -105,12 +109,15 @@ def image_format(x: torch.Tensor, channels_last: bool) -> torch.Tensor:
                         torch.contiguous_format)
 
 
-def forward_batch(model, b: dict, channels_last: bool = False) -> dict:
-    """Runs the network on a training batch: B queries against K panoramas each."""
+def forward_batch(model, b: dict, channels_last: bool = False, bf16: bool = False) -> dict:
+    """Runs the network on a training batch: B queries against K panoramas each. With `bf16`
+    it runs under bfloat16 autocast and returns the outputs as fp32, for the losses."""
     n, k = b["query"].shape[0], b["panos_per_query"]
     index = torch.arange(n).repeat_interleave(k)
-    return model(image_format(b["query"], channels_last), image_format(b["pano"], channels_last),
-                 b["fov"], pano_query_index=index)
+    with torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
+        out = model(image_format(b["query"], channels_last),
+                    image_format(b["pano"], channels_last), b["fov"], pano_query_index=index)
+    return {name: v.float() for name, v in out.items()} if bf16 else out
 
 
 def batch_losses(model, criterion, b: dict, out: dict, decoder_loss: bool) -> dict:
@@ -341,7 +348,7 @@ def train(cfg: dict, out: str, resume: bool = False, init: str | None = None) ->
         t0 = time.time()
         _, b = next(stream)
         t1 = time.time()
-        out_b = forward_batch(model, b, channels_last)
+        out_b = forward_batch(model, b, channels_last, bool(tc["bf16"]))
         terms = batch_losses(model, criterion, b, out_b, bool(tc["decoder_loss"]))
         total = criterion(terms)
         opt.zero_grad(set_to_none=True)

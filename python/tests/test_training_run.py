@@ -29,7 +29,8 @@ def tiny_config(tmp_path, steps=4, **train):
     return cfg
 
 
-def test_loss_decreases_overfitting_one_batch():
+@pytest.mark.parametrize("bf16", [False, True])
+def test_loss_decreases_overfitting_one_batch(bf16):
     torch.manual_seed(0)
     model = build_model("mini")
     model.train()
@@ -38,7 +39,7 @@ def test_loss_decreases_overfitting_one_batch():
     opt = torch.optim.Adam(model.parameters(), lr=1e-3)
     history = []
     for _ in range(30):
-        out = train_mod.forward_batch(model, b)
+        out = train_mod.forward_batch(model, b, bf16=bf16)
         terms = train_mod.batch_losses(model, model.gnn_loss, b, out, True)
         total = model.gnn_loss(terms)
         opt.zero_grad()
@@ -52,6 +53,26 @@ def test_loss_decreases_overfitting_one_batch():
         assert match, f"no loss term named like {name}: {sorted(first)}"
         for k in match:
             assert last[k] < first[k], (k, first[k], last[k])
+
+
+def test_bf16_forward_matches_fp32():
+    """The bf16 autocast forward returns fp32 outputs within bf16 rounding of the fp32 pass, and
+    its losses agree to a few percent."""
+    torch.manual_seed(0)
+    model = build_model("mini").eval()
+    b = data_mod.OnlineBatches(data_mod.DataConfig(), 128, 2, seed=5, augment=False).batch(0)
+    with torch.no_grad():
+        x = train_mod.forward_batch(model, b)
+        y = train_mod.forward_batch(model, b, bf16=True)
+        lx = model.gnn_loss(train_mod.batch_losses(model, model.gnn_loss, b, x, True))
+        ly = model.gnn_loss(train_mod.batch_losses(model, model.gnn_loss, b, y, True))
+    assert x.keys() == y.keys()
+    for k in x:
+        assert y[k].dtype == torch.float32, k
+        scale = float(x[k].abs().max()) + 1e-6
+        assert float((x[k] - y[k]).abs().max()) < 0.1 * scale, k
+    assert not torch.equal(x["cls"], y["cls"])  # the autocast really ran in bf16
+    assert abs(float(lx) - float(ly)) < 0.05 * abs(float(lx)), (float(lx), float(ly))
 
 
 def test_train_resume_export(tmp_path):
