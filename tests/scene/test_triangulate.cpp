@@ -34,6 +34,39 @@ TEST_SUITE("scene") {
         CHECK(area == doctest::Approx(10.0 - 1.8 - 1.0));
     }
 
+    TEST_CASE("scene/triangulate: collinear edges a rounding error off one line do not cross") {
+        // The ceiling of generated home 244866 (plane 56, rotated about z): edges 3 and 7 lie
+        // on one wall line, disjoint, and the exact orientation signs made them "cross".
+        const std::vector<Eigen::Vector3d> ceiling{
+            {-5.7977867820579494, 7.2574022542676353, 3.18},
+            {-3.6741990628971917, 8.5766350612541835, 3.18},
+            {-1.801572607056467, 5.5622417539177587, 3.18},
+            {0.32201511210429112, 6.8814745609043086, 3.18},
+            {-1.5506113437364335, 9.8958678682407335, 3.18},
+            {1.4648832174718431, 11.769178454161633, 3.18},
+            {3.627740890849608, 8.2875958486098416, 3.18},
+            {0.61224632964133141, 6.4142852626889422, 3.18},
+            {1.7731711997894948, 4.5455280698274745, 3.18},
+            {-2.4740042385320216, 1.9070624558543772, 3.18}};
+        const auto t = triangulate_planar(ceiling, {}, {0, 0, -1}, 3.18, "plane 56");
+        double area = 0;
+        for (const auto& tri : t.triangles) {
+            const auto& a = t.vertices[tri[0]];
+            area += 0.5 * (t.vertices[tri[1]] - a).cross(t.vertices[tri[2]] - a).norm();
+        }
+        CHECK(area == doctest::Approx(loop_area_m2(ceiling)).epsilon(1e-9));
+        // Homes whose generation failed on this (0.03 % of seeds 0-60,000 and two training
+        // draws) now triangulate whole.
+        for (std::uint64_t seed : {2164ull, 3029ull, 244866ull, 260605ull}) {
+            CAPTURE(seed);
+            CHECK_NOTHROW((void)triangulate(generate_home(seed)));
+        }
+        // A real crossing is still refused.
+        const std::vector<Eigen::Vector3d> bow_tie{{0, 0, 0}, {4, 2, 0}, {4, 0, 0}, {0, 1, 0}};
+        CHECK_THROWS_WITH_AS((void)triangulate_planar(bow_tie, {}, {0, 0, 1}, 0.0, "plane 1"),
+                             "plane 1: self-intersecting loop", spvloc::format_error);
+    }
+
     TEST_CASE("scene/triangulate: mesh area equals polygon area over generated homes") {
         for (std::uint64_t seed = 0; seed < 120; ++seed) {
             CAPTURE(seed);

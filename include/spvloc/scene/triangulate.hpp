@@ -353,10 +353,16 @@ class EarClipper {
 }
 
 /// Whether two non-adjacent edges of a 2-D loop cross properly (touching does not count).
+/// A point off an edge's line by under 1e-9 of its distance to the edge's start counts as on
+/// the line (orientation 0): rotating a home puts collinear walls a rounding error off one
+/// line, where the signs of the exact test (and FMA contraction) could make two disjoint
+/// collinear edges "cross".
 [[nodiscard]] inline bool loop_self_intersects(const std::vector<Eigen::Vector2d>& loop) {
     auto orient = [](const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Eigen::Vector2d& c) {
-        const double v = (b - a).x() * (c - a).y() - (b - a).y() * (c - a).x();
-        return v > 0 ? 1 : v < 0 ? -1 : 0;
+        const Eigen::Vector2d ab = b - a, ac = c - a;
+        const double v = ab.x() * ac.y() - ab.y() * ac.x();
+        const double tolerance = 1e-9 * ab.norm() * ac.norm();
+        return v > tolerance ? 1 : v < -tolerance ? -1 : 0;
     };
     const std::size_t n = loop.size();
     for (std::size_t i = 0; i < n; ++i)
