@@ -34,4 +34,4 @@ train:
   decoder_loss: true
   prefetch: true              # synthesise batch n+1 in a thread while batch n trains
   channels_last: true         # NHWC activations (2x faster mini steps on CPU)
-  bf16: true                  # bfloat16 autocast forward (2.6x faster steps on AVX512-BF16)
+  bf16: true                  # bfloat16 autocast forward (2.1x faster steps on AVX512-BF16)

@@ -52,7 +52,7 @@ DEFAULTS = {
         "channels_last": True,
         # bfloat16 autocast for the training forward pass: convolutions and matmuls in bf16,
         # weights, losses, gradients' accumulation and Adam in fp32. On AVX512-BF16 CPUs a
-        # mini step is 2.6x faster; validation and the export stay fp32.
+        # mini step is 2.1-2.6x faster; validation and the export stay fp32.
         "bf16": False,
     },
 }
