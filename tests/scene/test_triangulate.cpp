@@ -15,6 +15,16 @@ double clipped_area(const Polygon& poly) {
     return polygon_area_m2(poly, true);
 }
 
+/// Sum of the triangle areas of a triangulation.
+double triangulated_area(const PlanarTriangles& t) {
+    double area = 0;
+    for (const auto& tri : t.triangles) {
+        const auto& a = t.vertices[tri[0]];
+        area += 0.5 * (t.vertices[tri[1]] - a).cross(t.vertices[tri[2]] - a).norm();
+    }
+    return area;
+}
+
 } // namespace
 
 TEST_SUITE("scene") {
@@ -48,12 +58,7 @@ TEST_SUITE("scene") {
                                                    {1.7731711997894948, 4.5455280698274745, 3.18},
                                                    {-2.4740042385320216, 1.9070624558543772, 3.18}};
         const auto t = triangulate_planar(ceiling, {}, {0, 0, -1}, 3.18, "plane 56");
-        double area = 0;
-        for (const auto& tri : t.triangles) {
-            const auto& a = t.vertices[tri[0]];
-            area += 0.5 * (t.vertices[tri[1]] - a).cross(t.vertices[tri[2]] - a).norm();
-        }
-        CHECK(area == doctest::Approx(loop_area_m2(ceiling)).epsilon(1e-9));
+        CHECK(triangulated_area(t) == doctest::Approx(loop_area_m2(ceiling)).epsilon(1e-9));
         // Homes whose generation failed on this (0.03 % of seeds 0-60,000 and two training
         // draws) now triangulate whole.
         for (std::uint64_t seed : {2164ull, 3029ull, 244866ull, 260605ull}) {
@@ -72,17 +77,11 @@ TEST_SUITE("scene") {
             const Scene scene = generate_home(seed, {.furnished = seed % 2 == 0});
             REQUIRE(!scene.rooms.empty());
             for (std::size_t i = 0; i < scene.polygons.size(); ++i) {
-                TriangleMesh mesh;
                 const Polygon& poly = scene.polygons[i];
                 CAPTURE(i);
                 const auto t =
                     triangulate_planar(poly.outer, poly.holes, poly.normal, poly.offset_m, "plane");
-                double area = 0;
-                for (const auto& tri : t.triangles) {
-                    const auto& a = t.vertices[tri[0]];
-                    area += 0.5 * (t.vertices[tri[1]] - a).cross(t.vertices[tri[2]] - a).norm();
-                }
-                CHECK(area == doctest::Approx(clipped_area(poly)).epsilon(1e-9));
+                CHECK(triangulated_area(t) == doctest::Approx(clipped_area(poly)).epsilon(1e-9));
             }
             const SceneMeshes meshes = triangulate(scene);
             double expected_clipped = 0, expected_unclipped = 0;
