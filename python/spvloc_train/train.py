@@ -280,6 +280,34 @@ def export_best(out: str, model, cfg: dict, step: int, metrics: dict):
     export_model(model, os.path.join(out, "best.safetensors"), provenance=provenance)
 
 
+def save_config(out: str, cfg: dict) -> list:
+    """Writes the run's effective config to out/config.yaml, so that the file always says what
+    the run does (a resume may change train.steps, threads or milestones). Returns the changed
+    keys as "section.key old -> new" (empty for a new run or an unchanged config)."""
+    path = os.path.join(out, "config.yaml")
+    old = None
+    if os.path.exists(path):
+        with open(path) as f:
+            old = yaml.safe_load(f)
+    text = yaml.safe_dump(cfg, sort_keys=False)
+    new = yaml.safe_load(text)
+    if old == new:
+        return []
+    with open(path, "w") as f:
+        f.write(text)
+    if old is None:
+        return []
+    changes = []
+    for section, values in new.items():
+        before = old.get(section)
+        if isinstance(values, dict) and isinstance(before, dict):
+            changes += [f"{section}.{k} {before.get(k)} -> {v}"
+                        for k, v in values.items() if before.get(k) != v]
+        elif before != values:
+            changes.append(f"{section} {before} -> {values}")
+    return changes
+
+
 # --------------------------------------------------------------------------------------------
 
 
@@ -321,9 +349,11 @@ def train(cfg: dict, out: str, resume: bool = False, init: str | None = None) ->
         for group, lr in zip(opt.param_groups, sched._get_closed_form_lr()):
             group["lr"] = lr
         log.line(f"resumed from {last} at step {step} (best {best})")
+        changes = save_config(out, cfg)
+        if changes:
+            log.line("config.yaml updated: " + ", ".join(changes))
     else:
-        with open(os.path.join(out, "config.yaml"), "w") as f:
-            yaml.safe_dump(cfg, f, sort_keys=False)
+        save_config(out, cfg)
         log.line(f"config: {json.dumps(cfg)}" + (f" (initialised from {init})" if init else ""))
 
     batches = data_mod.OnlineBatches(dcfg, query_size, int(tc["batch_size"]), int(cfg["seed"]),
@@ -408,6 +438,8 @@ def main(argv=None):
     ap.add_argument("--resume", action="store_true", help="continue from OUT/last.pt")
     ap.add_argument("--steps", type=int,
                     help="override train.steps (on --resume the LR milestones follow it)")
+    ap.add_argument("--milestone-steps", type=int, nargs="+", metavar="S",
+                    help="decay the lr at these steps (sets train.milestones to S / train.steps)")
     ap.add_argument("--threads", type=int, help="override train.threads (torch intra-op threads)")
     ap.add_argument("--init", help="start a new run from this exported .safetensors (not with --resume)")
     args = ap.parse_args(argv)
@@ -417,6 +449,13 @@ def main(argv=None):
         cfg = load_config(args.config)
     if args.steps is not None:
         cfg["train"]["steps"] = args.steps
+    if args.milestone_steps is not None:
+        steps = int(cfg["train"]["steps"])
+        if any(not 0 < s <= steps for s in args.milestone_steps) or \
+                sorted(args.milestone_steps) != args.milestone_steps:
+            ap.error(f"--milestone-steps {args.milestone_steps}: need increasing steps in "
+                     f"[1, {steps}] (train.steps)")
+        cfg["train"]["milestones"] = [s / steps for s in args.milestone_steps]
     if args.threads is not None:
         cfg["train"]["threads"] = args.threads
     if args.init and args.resume:

@@ -51,6 +51,29 @@ def test_schedule_matches_reference_fractions():
     assert lrs[1800] == pytest.approx(6.25e-5)
 
 
+def test_milestone_steps_override(monkeypatch, capsys):
+    seen = []
+    monkeypatch.setattr(train_mod, "train", lambda cfg, out, resume, init: seen.append(cfg))
+    mini = os.path.join(CONFIGS, "mini.yaml")
+    train_mod.main(["--config", mini, "--out", "unused", "--steps", "21000",
+                    "--milestone-steps", "5280", "7920", "13000", "17000"])
+    assert train_mod.milestones(seen[0]) == [5280, 7920, 13000, 17000]
+    for bad in (["0", "10"], ["10", "5"], ["10", "21001"]):
+        with pytest.raises(SystemExit):
+            train_mod.main(["--config", mini, "--out", "unused", "--steps", "21000",
+                            "--milestone-steps", *bad])
+        assert "--milestone-steps" in capsys.readouterr().err
+
+
+def test_save_config_reports_changes(tmp_path):
+    cfg = {"model": "mini", "train": {"steps": 2, "milestones": [0.5]}}
+    assert train_mod.save_config(str(tmp_path), cfg) == []
+    assert train_mod.save_config(str(tmp_path), cfg) == []
+    cfg["train"]["steps"] = 3
+    assert train_mod.save_config(str(tmp_path), cfg) == ["train.steps 2 -> 3"]
+    assert "steps: 3" in (tmp_path / "config.yaml").read_text()
+
+
 def test_augmentation_keeps_shape_and_range_and_normalisation():
     torch.manual_seed(0)
     x = torch.rand(6, 3, 32, 32)

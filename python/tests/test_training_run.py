@@ -89,7 +89,10 @@ def test_train_resume_export(tmp_path):
     assert ck["step"] == 3
     lines = [json.loads(l) for l in open(os.path.join(out, "metrics.jsonl"))]
     assert [l["step"] for l in lines if "total" in l] == [1, 2, 3]
-    assert "resumed from" in open(os.path.join(out, "train.log")).read()
+    log_text = open(os.path.join(out, "train.log")).read()
+    assert "resumed from" in log_text
+    assert "config.yaml updated: train.steps 2 -> 3" in log_text  # the file says what ran
+    assert train_mod.load_config(os.path.join(out, "config.yaml"))["train"]["steps"] == 3
 
     # The best export reloads into a model with identical outputs.
     path = os.path.join(out, "best.safetensors")
