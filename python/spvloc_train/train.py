@@ -450,12 +450,11 @@ def main(argv=None):
     if args.steps is not None:
         cfg["train"]["steps"] = args.steps
     if args.milestone_steps is not None:
-        steps = int(cfg["train"]["steps"])
-        if any(not 0 < s <= steps for s in args.milestone_steps) or \
-                sorted(args.milestone_steps) != args.milestone_steps:
-            ap.error(f"--milestone-steps {args.milestone_steps}: need increasing steps in "
-                     f"[1, {steps}] (train.steps)")
-        cfg["train"]["milestones"] = [s / steps for s in args.milestone_steps]
+        steps, ms = int(cfg["train"]["steps"]), args.milestone_steps
+        if any(not 0 < s <= steps for s in ms) or any(b <= a for a, b in zip(ms, ms[1:])):
+            ap.error(f"--milestone-steps {ms}: need strictly increasing steps in [1, {steps}] "
+                     "(train.steps)")
+        cfg["train"]["milestones"] = [s / steps for s in ms]
     if args.threads is not None:
         cfg["train"]["threads"] = args.threads
     if args.init and args.resume:

@@ -58,7 +58,7 @@ def test_milestone_steps_override(monkeypatch, capsys):
     train_mod.main(["--config", mini, "--out", "unused", "--steps", "21000",
                     "--milestone-steps", "5280", "7920", "13000", "17000"])
     assert train_mod.milestones(seen[0]) == [5280, 7920, 13000, 17000]
-    for bad in (["0", "10"], ["10", "5"], ["10", "21001"]):
+    for bad in (["0", "10"], ["10", "5"], ["10", "10"], ["10", "21001"]):
         with pytest.raises(SystemExit):
             train_mod.main(["--config", mini, "--out", "unused", "--steps", "21000",
                             "--milestone-steps", *bad])
