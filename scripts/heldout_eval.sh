@@ -2,7 +2,9 @@
 # Held-out evaluation of a model (models/README.md): generates the test homes (seeds 20000000…,
 # disjoint from training and validation), cuts the FoV 90° / pitch-roll ±10° test set and runs
 # `spvloc eval` without and with one refinement iteration, writing OUT/eval_refine{0,1}.json.
-#   [HELDOUT_DATA=DIR] scripts/heldout_eval.sh MODEL OUT [HOMES=24] [THREADS=2]
+#   [HELDOUT_DATA=DIR] [SEED_BASE=20000000] scripts/heldout_eval.sh MODEL OUT [HOMES=24] [THREADS=2]
+# SEED_BASE=30000000 gives the selection set: same protocol, other homes, for choosing between
+# checkpoints without looking at the held-out set.
 # Homes and the test set are kept in HELDOUT_DATA (default OUT) and reused by later runs, so
 # several models can be scored on one generated set.
 set -euo pipefail
@@ -17,7 +19,7 @@ data=${HELDOUT_DATA:-$out}
 mkdir -p "$out" "$data"
 scenes=()
 for ((i = 0; i < homes; ++i)); do
-  s=$((20000000 + i))
+  s=$((${SEED_BASE:-20000000} + i))
   [[ -f "$data/home_$s/annotation_3d.json" ]] ||
     "$spvloc" synth --seed "$s" --furnished --out "$data/home_$s" >/dev/null
   scenes+=("$data/home_$s")
