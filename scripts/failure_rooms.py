@@ -24,10 +24,13 @@ def localize(scene: str, model: str, images: list) -> list:
     with tempfile.NamedTemporaryFile("w", suffix=".txt") as lst:
         lst.write("".join(os.path.abspath(p) + "\n" for p in images))
         lst.flush()
-        out = subprocess.run(["build/bin/spvloc", "localize", "--scene", scene, "--model", model,
+        run = subprocess.run(["build/bin/spvloc", "localize", "--scene", scene, "--model", model,
                               "--list", lst.name, "--fov", "90", "--top", "3", "--json"],
-                             capture_output=True, text=True, check=True).stdout
-    results = [json.loads(line)["candidates"] for line in out.splitlines() if line.startswith("{")]
+                             capture_output=True, text=True)
+    if run.returncode != 0:
+        sys.exit(f"error: spvloc localize on {scene} failed:\n{run.stderr.strip()}")
+    results = [json.loads(line)["candidates"] for line in run.stdout.splitlines()
+               if line.startswith("{")]
     if len(results) != len(images):
         sys.exit(f"error: {scene}: {len(results)} results for {len(images)} images")
     return results
@@ -39,7 +42,11 @@ def main() -> None:
     model = sys.argv[1]
     root = sys.argv[2] if len(sys.argv) == 3 else "selection/testset_90_10_10"
     by_scene = collections.defaultdict(list)
-    for row in csv.DictReader(open(os.path.join(root, "testset.csv"))):
+    try:
+        rows = list(csv.DictReader(open(os.path.join(root, "testset.csv"))))
+    except OSError as e:
+        sys.exit(f"error: {e}")
+    for row in rows:
         by_scene[os.path.normpath(os.path.join(root, row["scene"]))].append(row)
     counts = collections.Counter()
     for scene, rows in sorted(by_scene.items()):
