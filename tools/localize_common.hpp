@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
-/// @file Shared by `spvloc prepare` and `spvloc localize`: the one place where a weight file's
+/// @file Shared by `spvloc prepare`, `localize` and `eval`: the one place where a weight file's
 /// `architecture` metadata picks a compile-time network configuration (docs/networks.md), grid
-/// options, and reference preparation with progress on stderr.
+/// and ranking options, and reference preparation with progress on stderr.
 #pragma once
 
 #include <cstdio>
@@ -10,6 +10,7 @@
 
 #include <spvloc/core/error.hpp>
 #include <spvloc/io/safetensors.hpp>
+#include <spvloc/localize/localizer.hpp>
 #include <spvloc/localize/reference_set.hpp>
 #include <spvloc/nn/config.hpp>
 
@@ -52,6 +53,28 @@ inline const std::set<std::string> grid_options{"grid", "grid-step", "height"};
     } catch (const config_error& e) {
         throw usage_error(e.what());
     }
+}
+
+/// Ranking options shared by localize and eval (names of the flags).
+inline const std::set<std::string> ranking_options{"top", "refine", "refine-candidates"};
+
+/// The LocalizeOptions of --top N (default 3), --refine K (default 0) and --refine-candidates M
+/// (default 1: refine the best M of the top N, keep the best-scoring refinement).
+[[nodiscard]] inline localize::LocalizeOptions ranking_from_args(const Args& args) {
+    localize::LocalizeOptions o;
+    o.top_n = int(args.integer("top", 3));
+    o.refine_iterations = int(args.integer("refine", 0));
+    o.refine_candidates = int(args.integer("refine-candidates", 1));
+    if (o.top_n < 1)
+        throw usage_error("--top must be at least 1");
+    if (o.refine_iterations < 0)
+        throw usage_error("--refine must be at least 0");
+    if (o.refine_candidates < 1 || o.refine_candidates > o.top_n)
+        throw usage_error("--refine-candidates must lie in [1, --top = " +
+                          std::to_string(o.top_n) + "]");
+    if (o.refine_candidates > 1 && o.refine_iterations == 0)
+        throw usage_error("--refine-candidates needs --refine K > 0");
+    return o;
 }
 
 /// Renders and encodes the references of `scene` with network `net`, printing progress on

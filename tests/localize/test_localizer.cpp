@@ -153,9 +153,11 @@ TEST_CASE("a pose head with known output composes the predicted world pose exact
     // adds the same Δt again.
     opt.refine_iterations = 2;
     const auto ref2 = loc.localize(img, pi / 2, opt);
-    REQUIRE(ref2.refinement.size() == 2);
+    REQUIRE(ref2.chosen == 0);
+    REQUIRE(ref2.refinement().size() == 2);
+    CHECK(ref2.candidates[1].refinement.empty());
     Eigen::Vector3d prev = ref2.candidates[0].pose.position_m();
-    for (const auto& step : ref2.refinement) {
+    for (const auto& step : ref2.refinement()) {
         const auto [at, room] = localize::refinement_position(home.scene, prev);
         CHECK((step.panorama_m - at).norm() < 1e-12);
         CHECK(step.room == room);
@@ -163,7 +165,36 @@ TEST_CASE("a pose head with known output composes the predicted world pose exact
         CHECK((step.pose.rotation() - truth_rotation.rotation()).cwiseAbs().maxCoeff() < 1e-5);
         prev = step.pose.position_m();
     }
-    CHECK(ref2.pose.position_m() == ref2.refinement.back().pose.position_m());
+    CHECK(ref2.pose.position_m() == ref2.refinement().back().pose.position_m());
+    CHECK(ref2.ranked_poses().front().position_m() == ref2.pose.position_m());
+
+    // Re-ranking: all three candidates are refined, each from its own initial estimate, and
+    // the final estimate is the one whose last step scores highest; the ranked list puts it
+    // first and keeps the others in score order with their refined poses.
+    opt.refine_candidates = 3;
+    const auto rr = loc.localize(img, pi / 2, opt);
+    REQUIRE(rr.candidates.size() == 3);
+    float best = -1.0f;
+    for (const auto& c : rr.candidates) {
+        REQUIRE(c.refinement.size() == 2);
+        const auto [at, room] = localize::refinement_position(home.scene, c.pose.position_m());
+        CHECK((c.refinement.front().panorama_m - at).norm() < 1e-12);
+        best = std::max(best, c.refinement.back().score);
+    }
+    CHECK(rr.refinement().back().score == best);
+    CHECK(rr.pose.position_m() == rr.candidates[std::size_t(rr.chosen)].final_pose().position_m());
+    const auto ranked = rr.ranked_poses();
+    REQUIRE(ranked.size() == 3);
+    std::size_t slot = 1;
+    for (int i = 0; i < 3; ++i)
+        if (i != rr.chosen)
+            CHECK(ranked[slot++].position_m() ==
+                  rr.candidates[std::size_t(i)].final_pose().position_m());
+    // Candidate 0's chain is the same whether or not the others are refined too.
+    CHECK(rr.candidates[0].final_pose().position_m() == ref2.pose.position_m());
+    opt.refine_candidates = 4;
+    CHECK_THROWS_WITH_AS((void)loc.localize(img, pi / 2, opt),
+                         doctest::Contains("refine_candidates"), config_error);
 }
 
 TEST_CASE("random mini weights: shapes, viewport outputs and input errors") {

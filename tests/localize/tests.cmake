@@ -13,6 +13,9 @@ if(SPVLOC_BUILD_TOOLS)
   set(loc_cases
     "json_from_cache|\"candidates\": ..*\"position_m\": ..*\"quaternion_wxyz\": ..*\"score\":.*\"reference_index\":.*\"timing_ms\"|--cache^${loc_cli}/cache_a.safetensors^--model^${loc_cli}/mini_a.safetensors^--image^${loc_cli}/query.png^--fov^90^--json"
     "scene_refine_viz|wrote .*viz.png|--scene^${loc_cli}/home^--model^${loc_cli}/mini_a.safetensors^--image^${loc_cli}/query.png^--fov^70^--grid^rooms^--refine^2^--top^2^--viz^${loc_cli}/viz.png^--gt^1,1,1.4,30"
+    "rerank_json|\"refined_score\":.*\"refined_score\":.*\"timing_ms\"|--scene^${loc_cli}/home^--model^${loc_cli}/mini_a.safetensors^--image^${loc_cli}/query.png^--fov^70^--grid^rooms^--refine^1^--top^2^--refine-candidates^2^--json"
+    "rerank_without_refine|--refine-candidates needs --refine K > 0|--cache^${loc_cli}/cache_a.safetensors^--model^${loc_cli}/mini_a.safetensors^--image^${loc_cli}/query.png^--fov^90^--refine-candidates^2"
+    "rerank_beyond_top|--refine-candidates must lie in \\[1, --top = 2\\]|--cache^${loc_cli}/cache_a.safetensors^--model^${loc_cli}/mini_a.safetensors^--image^${loc_cli}/query.png^--fov^90^--top^2^--refine^1^--refine-candidates^3"
     "batch_folder|\"image\":\".*a.png\".*\n.*\"image\":\".*b.jpg\"|--cache^${loc_cli}/cache_a.safetensors^--model^${loc_cli}/mini_a.safetensors^--images^${loc_cli}/queries^--fov^60^--json"
     "unreadable_image|error: .*missing.png: cannot read image|--cache^${loc_cli}/cache_a.safetensors^--model^${loc_cli}/mini_a.safetensors^--image^${loc_cli}/missing.png^--fov^90"
     "empty_image|error: .*empty.png: cannot read image|--cache^${loc_cli}/cache_a.safetensors^--model^${loc_cli}/mini_a.safetensors^--image^${loc_cli}/empty.png^--fov^90"

@@ -29,7 +29,7 @@ namespace loc = spvloc::localize;
 
 /// The real localizer as an EvaluationBackend: per scene it reads the folder, renders and
 /// encodes the grid's reference panoramas and builds a Localizer; per query it returns the
-/// top-n poses, the first one refined when refinement is on.
+/// top-n poses, the final estimate first (refined when refinement is on).
 template <spvloc::nn::NetworkConfig Config> class NetworkBackend {
   public:
     NetworkBackend(const spvloc::io::SafeTensors& weights, const loc::GridSpec& grid,
@@ -53,12 +53,7 @@ template <spvloc::nn::NetworkConfig Config> class NetworkBackend {
     }
 
     std::vector<spvloc::geometry::Pose> localize(const spvloc::io::Image& image, double fov_rad) {
-        const loc::LocalizeResult r = localizer_->localize(image, fov_rad, options_);
-        std::vector<spvloc::geometry::Pose> poses;
-        for (const loc::Candidate& c : r.candidates)
-            poses.push_back(c.pose);
-        poses.front() = r.pose; // the refined estimate replaces the initial top-1
-        return poses;
+        return localizer_->localize(image, fov_rad, options_).ranked_poses();
     }
 
   private:
@@ -82,24 +77,14 @@ loc::EvaluationReport evaluate(const loc::TestSet& set, const spvloc::io::SafeTe
 }
 
 int run(const Args& args) {
-    args.allow_only({"testset", "model", "grid", "grid-step", "height", "refine", "top", "json",
-                     "threads", "chance-seed", "limit", "help"});
-    loc::GridOverrides overrides;
-    if (args.has("grid"))
-        overrides.scheme = loc::parse_grid_scheme(args.str("grid"));
-    if (args.has("grid-step"))
-        overrides.step_m = args.number("grid-step");
-    if (args.has("height"))
-        overrides.height_m = args.number("height");
-    const loc::GridSpec grid = loc::apply_overrides(loc::reference_grid, overrides);
-    loc::LocalizeOptions options;
+    std::set<std::string> allowed{"testset", "model", "json", "threads", "chance-seed", "limit",
+                                  "help"};
+    allowed.insert(spvloc::cli::grid_options.begin(), spvloc::cli::grid_options.end());
+    allowed.insert(spvloc::cli::ranking_options.begin(), spvloc::cli::ranking_options.end());
+    args.allow_only(allowed);
+    const loc::GridSpec grid = spvloc::cli::grid_from_args(args);
+    loc::LocalizeOptions options = spvloc::cli::ranking_from_args(args);
     options.viewport_box = false;
-    options.top_n = int(args.integer("top", 3));
-    options.refine_iterations = int(args.integer("refine", 0));
-    if (options.top_n < 1)
-        throw usage_error("--top must be at least 1");
-    if (options.refine_iterations < 0)
-        throw usage_error("--refine must be at least 0");
     const long threads = args.integer("threads", 0);
     if (threads < 0)
         throw usage_error("--threads must be at least 0 (0: all cores)");
@@ -130,10 +115,11 @@ int run(const Args& args) {
     };
     std::fprintf(stderr,
                  "eval: %zu queries, model %s (%s), %s grid %.2f m at z %.2f m, top %d, "
-                 "refine %d\n",
+                 "refine %d (of %d candidates)\n",
                  set.queries.size(), model.c_str(), arch.c_str(),
                  std::string(loc::grid_scheme_name(grid.scheme)).c_str(), grid.step_mm * 1e-3,
-                 grid.height_mm * 1e-3, options.top_n, options.refine_iterations);
+                 grid.height_mm * 1e-3, options.top_n, options.refine_iterations,
+                 options.refine_candidates);
     const loc::EvaluationReport report =
         spvloc::cli::with_architecture(weights, [&]<class Config>() {
             return evaluate<Config>(set, weights, grid, options, eval_options);

@@ -72,16 +72,23 @@ std::vector<std::string> query_images(const Args& args) {
 nlohmann::ordered_json result_json(const loc::LocalizeResult& r, double prepare_ms) {
     nlohmann::ordered_json j;
     j["candidates"] = nlohmann::ordered_json::array();
-    for (std::size_t i = 0; i < r.candidates.size(); ++i) {
+    // The final estimate first, then the other candidates in score order, each with its
+    // refined pose (and that refinement's score) when it was refined.
+    std::vector<std::size_t> order{std::size_t(r.chosen)};
+    for (std::size_t i = 0; i < r.candidates.size(); ++i)
+        if (i != std::size_t(r.chosen))
+            order.push_back(i);
+    for (std::size_t i : order) {
         const auto& c = r.candidates[i];
-        // The first candidate carries the refined pose when refinement ran.
-        const spvloc::geometry::Pose& pose = i == 0 ? r.pose : c.pose;
-        const Eigen::Vector3d p = pose.position_m();
-        const Eigen::Quaterniond q = pose.quaternion();
-        j["candidates"].push_back({{"position_m", {p.x(), p.y(), p.z()}},
-                                   {"quaternion_wxyz", {q.w(), q.x(), q.y(), q.z()}},
-                                   {"score", c.score},
-                                   {"reference_index", c.reference_index}});
+        const Eigen::Vector3d p = c.final_pose().position_m();
+        const Eigen::Quaterniond q = c.final_pose().quaternion();
+        nlohmann::ordered_json cj{{"position_m", {p.x(), p.y(), p.z()}},
+                                  {"quaternion_wxyz", {q.w(), q.x(), q.y(), q.z()}},
+                                  {"score", c.score},
+                                  {"reference_index", c.reference_index}};
+        if (!c.refinement.empty())
+            cj["refined_score"] = c.refinement.back().score;
+        j["candidates"].push_back(cj);
     }
     const auto& t = r.timing;
     nlohmann::ordered_json tj;
@@ -105,10 +112,11 @@ void print_text(const std::string& image, const loc::LocalizeResult& r,
                 image.c_str(), p.position_m().x(), p.position_m().y(), p.position_m().z(),
                 spvloc::rad_to_deg(spvloc::geometry::yaw_rad(p)),
                 spvloc::rad_to_deg(spvloc::geometry::pitch_rad(p)));
-    const auto& best = r.candidates.front();
-    std::printf("  best reference %d (room %d) score %.4f, %zu candidates, %zu refinement steps\n",
-                best.reference_index, refs.rooms[std::size_t(best.reference_index)], best.score,
-                r.candidates.size(), r.refinement.size());
+    const auto& best = r.candidates[std::size_t(r.chosen)];
+    std::printf("  best reference %d (room %d, candidate %d) score %.4f, %zu candidates, %zu "
+                "refinement steps\n",
+                best.reference_index, refs.rooms[std::size_t(best.reference_index)], r.chosen + 1,
+                best.score, r.candidates.size(), r.refinement().size());
     if (gt) {
         const auto e = spvloc::geometry::pose_error(p, *gt);
         std::printf("  error vs ground truth: %.3f m (%.3f m in xy), yaw %.1f deg\n",
@@ -122,9 +130,10 @@ void print_text(const std::string& image, const loc::LocalizeResult& r,
 }
 
 int run(const Args& args) {
-    std::set<std::string> allowed{"scene", "cache",  "model", "image", "images",  "list", "fov",
-                                  "top",   "refine", "json",  "viz",   "threads", "gt",   "help"};
+    std::set<std::string> allowed{"scene", "cache", "model",   "image", "images", "list",
+                                  "fov",   "json",  "viz",     "threads", "gt",   "help"};
     allowed.insert(spvloc::cli::grid_options.begin(), spvloc::cli::grid_options.end());
+    allowed.insert(spvloc::cli::ranking_options.begin(), spvloc::cli::ranking_options.end());
     args.allow_only(allowed);
     if (!args.positional().empty())
         throw usage_error("unexpected argument '" + args.positional()[0] + "'");
@@ -134,11 +143,7 @@ int run(const Args& args) {
     if (!(fov_deg > 0.0 && fov_deg < 180.0))
         throw usage_error("--fov " + std::to_string(fov_deg) +
                           " must lie in (0, 180) degrees (full horizontal FoV)");
-    loc::LocalizeOptions options;
-    options.top_n = int(args.integer("top", 3));
-    options.refine_iterations = int(args.integer("refine", 0));
-    if (options.top_n < 1 || options.refine_iterations < 0)
-        throw usage_error("--top must be >= 1 and --refine >= 0");
+    loc::LocalizeOptions options = spvloc::cli::ranking_from_args(args);
     const bool json = args.flag("json");
     const std::string viz = args.str("viz", "");
     options.viewport_mask = !viz.empty();

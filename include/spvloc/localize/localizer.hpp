@@ -2,7 +2,8 @@
 /// @file Localizer: one photo against a ReferenceSet (reference sections 1.0 and 7): preprocess,
 /// encode once, score every reference (the query-only parts F̂ and F̃ computed once), take the
 /// top n, run the pose head on them, compose world poses, and optionally refine by rendering a
-/// new panorama at the estimate.
+/// new panorama at the estimate. Refining more than the top-1 candidate and keeping the one whose
+/// refinement scores best (`refine_candidates`) is an extension of the reference, off by default.
 ///
 /// Thread-safety: a Localizer owns its network, whose workspace makes it single-threaded. Use
 /// one Localizer per thread; they may share one immutable ReferenceSet and one SceneRenderer
@@ -35,17 +36,11 @@ namespace spvloc::localize {
 struct LocalizeOptions {
     int top_n = 3;              ///< candidates that get a pose (reference EVAL_TOP3)
     int refine_iterations = 0;  ///< POSE_REFINE.MAX_ITERS (0 in every shipped reference config)
+    /// Candidates refined (best score first, at most top_n); the final estimate is the one whose
+    /// last refinement step scores highest. 1 refines the top-1 only, as the reference does.
+    int refine_candidates = 1;
     bool viewport_box = true;   ///< decode the best anchor's box in the chosen panorama
     bool viewport_mask = false; ///< run the mask decoder on the chosen panorama
-};
-
-/// One pose hypothesis from one reference panorama.
-struct Candidate {
-    geometry::Pose pose;                                 ///< world_from_camera, OpenCV axes
-    float score = 0.0f;                                  ///< max anchor probability
-    int reference_index = -1;                            ///< into ReferenceSet
-    Eigen::Vector3d delta_t_m = Eigen::Vector3d::Zero(); ///< network Δt, world axes
-    Eigen::Vector3d log_q = Eigen::Vector3d::Zero();     ///< network rotation output
 };
 
 /// One refinement iteration: the panorama rendered at the previous estimate and its result.
@@ -57,6 +52,21 @@ struct RefinementStep {
     geometry::Pose pose; ///< panorama_m + Δt, rotation from the new prediction
 };
 
+/// One pose hypothesis from one reference panorama.
+struct Candidate {
+    geometry::Pose pose;                                 ///< world_from_camera, OpenCV axes
+    float score = 0.0f;                                  ///< max anchor probability
+    int reference_index = -1;                            ///< into ReferenceSet
+    Eigen::Vector3d delta_t_m = Eigen::Vector3d::Zero(); ///< network Δt, world axes
+    Eigen::Vector3d log_q = Eigen::Vector3d::Zero();     ///< network rotation output
+    std::vector<RefinementStep> refinement;              ///< empty unless it was refined
+
+    /// The estimate after its refinement: the last step's pose, or the initial one.
+    [[nodiscard]] const geometry::Pose& final_pose() const noexcept {
+        return refinement.empty() ? pose : refinement.back().pose;
+    }
+};
+
 /// Wall-clock time of each stage in milliseconds.
 struct LocalizeTiming {
     double preprocess_ms = 0, encode_ms = 0, score_ms = 0, pose_ms = 0, viewport_ms = 0,
@@ -65,10 +75,10 @@ struct LocalizeTiming {
 
 /// The outcome of one localization.
 struct LocalizeResult {
-    std::vector<Candidate> candidates; ///< top n, best score first (initial estimates)
+    std::vector<Candidate> candidates; ///< top n, best score first
     std::vector<float> scores;         ///< score of every reference, ReferenceSet order
-    std::vector<RefinementStep> refinement;
-    geometry::Pose pose; ///< the final estimate: candidates[0], or the last refinement step
+    int chosen = 0; ///< the candidate giving the final estimate (0 unless re-ranked by refinement)
+    geometry::Pose pose; ///< the final estimate: candidates[chosen].final_pose()
     /// Best anchor's decoded box in the chosen panorama (x1, y1, x2, y2) in panorama pixels;
     /// x2 > 256 when it crosses the seam. All zero when not requested.
     std::array<float, 4> box_px{};
@@ -79,6 +89,21 @@ struct LocalizeResult {
 
     [[nodiscard]] int best_reference() const noexcept {
         return candidates.empty() ? -1 : candidates.front().reference_index;
+    }
+
+    /// The refinement steps of the final estimate.
+    [[nodiscard]] const std::vector<RefinementStep>& refinement() const {
+        return candidates.at(std::size_t(chosen)).refinement;
+    }
+
+    /// Every candidate's final pose, the final estimate first, then the others in score order:
+    /// the ranked list the evaluation scores.
+    [[nodiscard]] std::vector<geometry::Pose> ranked_poses() const {
+        std::vector<geometry::Pose> poses{pose};
+        for (std::size_t i = 0; i < candidates.size(); ++i)
+            if (int(i) != chosen)
+                poses.push_back(candidates[i].final_pose());
+        return poses;
     }
 };
 
@@ -179,6 +204,10 @@ template <nn::NetworkConfig Config> class Localizer {
             throw config_error("refine_iterations must be >= 0");
         if (options.refine_iterations > 0 && !renderer_)
             throw config_error("refinement needs the scene (a SceneRenderer), none was given");
+        if (options.refine_candidates < 1 || options.refine_candidates > options.top_n)
+            throw config_error("refine_candidates must be in [1, top_n = " +
+                               std::to_string(options.top_n) + "], got " +
+                               std::to_string(options.refine_candidates));
         LocalizeResult res;
         const auto t0 = clock::now();
         const tensor::Tensor<float> input = preprocess_query(image, Config::query_size);
@@ -220,9 +249,16 @@ template <nn::NetworkConfig Config> class Localizer {
         if (options.viewport_box || options.viewport_mask)
             viewport(options, res);
         const auto t5 = clock::now();
-        for (int k = 0; k < options.refine_iterations; ++k) {
-            res.refinement.push_back(refine(res.pose, float(res.fov_rad)));
-            res.pose = res.refinement.back().pose;
+        if (options.refine_iterations > 0) {
+            for (int i = 0; i < options.refine_candidates; ++i) {
+                Candidate& c = res.candidates[std::size_t(i)];
+                for (int k = 0; k < options.refine_iterations; ++k)
+                    c.refinement.push_back(refine(c.final_pose(), float(res.fov_rad)));
+                if (c.refinement.back().score >
+                    res.candidates[std::size_t(res.chosen)].refinement.back().score)
+                    res.chosen = i;
+            }
+            res.pose = res.candidates[std::size_t(res.chosen)].final_pose();
         }
         const auto t6 = clock::now();
         res.timing = {ms(t0, t1), ms(t1, t2), ms(t2, t3), ms(t3, t4),
