@@ -6,8 +6,9 @@ query's FoV and asks the generator (`spvloc_py.Home(seed)`, the homes are named 
 room holds the top-1 estimate and the true position: a failure in another room is a retrieval
 error between places, one in the right room a pose error within it. "right one in top 3" marks failures that a later
 candidate would have fixed.
-    PYTHONPATH=build/python /usr/bin/python3 scripts/failure_rooms.py MODEL [TESTSET_DIR]
-TESTSET_DIR defaults to selection/testset_90_10_10 (the selection set)."""
+    PYTHONPATH=build/python /usr/bin/python3 scripts/failure_rooms.py MODEL [TESTSET_DIR] [--OPT ...]
+TESTSET_DIR defaults to selection/testset_90_10_10 (the selection set). Options after it go to
+`spvloc localize`, e.g. `--refine 1 --refine-candidates 3` to split the re-ranked estimates."""
 import collections
 import csv
 import json
@@ -20,13 +21,13 @@ import tempfile
 import spvloc_py
 
 
-def localize(scene: str, model: str, fov: str, images: list) -> list:
+def localize(scene: str, model: str, fov: str, images: list, options: list) -> list:
     """Top-3 candidates per image from the CLI (JSON Lines, one per image, in list order)."""
     with tempfile.NamedTemporaryFile("w", suffix=".txt") as lst:
         lst.write("".join(os.path.abspath(p) + "\n" for p in images))
         lst.flush()
         run = subprocess.run(["build/bin/spvloc", "localize", "--scene", scene, "--model", model,
-                              "--list", lst.name, "--fov", fov, "--top", "3", "--json"],
+                              "--list", lst.name, "--fov", fov, "--top", "3", "--json", *options],
                              capture_output=True, text=True)
     if run.returncode != 0:
         sys.exit(f"error: spvloc localize on {scene} failed:\n{run.stderr.strip()}")
@@ -38,10 +39,12 @@ def localize(scene: str, model: str, fov: str, images: list) -> list:
 
 
 def main() -> None:
-    if len(sys.argv) not in (2, 3):
+    if len(sys.argv) < 2 or sys.argv[1].startswith("--"):
         sys.exit(__doc__)
-    model = sys.argv[1]
-    root = sys.argv[2] if len(sys.argv) == 3 else "selection/testset_90_10_10"
+    model, rest = sys.argv[1], sys.argv[2:]
+    root = "selection/testset_90_10_10"
+    if rest and not rest[0].startswith("--"):
+        root, rest = rest[0], rest[1:]
     by_scene = collections.defaultdict(list)
     try:
         rows = list(csv.DictReader(open(os.path.join(root, "testset.csv"))))
@@ -53,7 +56,7 @@ def main() -> None:
     for (scene, fov), rows in sorted(by_scene.items()):
         home = spvloc_py.Home(int(os.path.basename(scene).split("_")[-1]))
         images = [os.path.join(root, r["path"], "rgb_rawlight.png") for r in rows]
-        for row, cands in zip(rows, localize(scene, model, fov, images)):
+        for row, cands in zip(rows, localize(scene, model, fov, images, rest)):
             truth = (float(row["x"]) / 1000, float(row["y"]) / 1000)
             errors = [math.dist(c["position_m"][:2], truth) for c in cands]
             if errors[0] < 1:

@@ -1,11 +1,12 @@
 # End-to-end check of the shipped model (models/README.md): generates HOMES procedural homes
 # with seeds from SEED (disjoint from training, validation and the model card's held-out set),
 # cuts a FoV 90° / pitch-roll ±10° test set from them, runs `spvloc eval` with MODEL and fails
-# when the top-1 or top-3 recall at 1 m falls below MIN_RECALL / MIN_TOP3 (fractions). One
-# thread: ctest runs two tests at once on two cores.
+# when the top-1 or top-3 recall at 1 m falls below MIN_RECALL / MIN_TOP3 (fractions), or the
+# top-1 recall with the top 3 refined once and re-ranked (--refine 1 --refine-candidates 3)
+# falls below MIN_RERANK. One thread: ctest runs two tests at once on two cores.
 # cmake -DSPVLOC=bin/spvloc -DMODEL=m.safetensors -DOUT=dir -DSEED=N -DHOMES=K
-#       -DMIN_RECALL=r -DMIN_TOP3=r -P shipped_model.cmake
-foreach(var SPVLOC MODEL OUT SEED HOMES MIN_RECALL MIN_TOP3)
+#       -DMIN_RECALL=r -DMIN_TOP3=r -DMIN_RERANK=r -P shipped_model.cmake
+foreach(var SPVLOC MODEL OUT SEED HOMES MIN_RECALL MIN_TOP3 MIN_RERANK)
   if(NOT DEFINED ${var})
     message(FATAL_ERROR "shipped_model.cmake: -D${var}=... is required")
   endif()
@@ -28,15 +29,19 @@ endforeach()
 run(${SPVLOC} testset ${scenes} --out ${OUT}/testset --fov 90 --pitch-range 10 --roll-range 10
     --per-pano 2 --furniture both --seed 1)
 run(${SPVLOC} eval --testset ${OUT}/testset --model ${MODEL} --threads 1 --json ${OUT}/eval.json)
+run(${SPVLOC} eval --testset ${OUT}/testset --model ${MODEL} --threads 1 --refine 1
+    --refine-candidates 3 --json ${OUT}/eval_rerank.json)
 
 file(READ ${OUT}/eval.json report)
 string(JSON queries GET "${report}" n)
 string(JSON recall GET "${report}" 6d recall_1m)
 string(JSON top3 GET "${report}" 6d top3_recall_1m)
 string(JSON chance GET "${report}" chance_recall_1m)
-message(STATUS "${queries} queries: top-1 R@1m ${recall}, top-3 ${top3}, chance ${chance} "
-               "(floors ${MIN_RECALL} / ${MIN_TOP3})")
-if(recall LESS MIN_RECALL OR top3 LESS MIN_TOP3)
-  message(FATAL_ERROR "recall below the model card's floor: top-1 ${recall} < ${MIN_RECALL} "
-                      "or top-3 ${top3} < ${MIN_TOP3}")
+file(READ ${OUT}/eval_rerank.json report)
+string(JSON rerank GET "${report}" 6d recall_1m)
+message(STATUS "${queries} queries: top-1 R@1m ${recall}, top-3 ${top3}, re-ranked top-1 "
+               "${rerank}, chance ${chance} (floors ${MIN_RECALL} / ${MIN_TOP3} / ${MIN_RERANK})")
+if(recall LESS MIN_RECALL OR top3 LESS MIN_TOP3 OR rerank LESS MIN_RERANK)
+  message(FATAL_ERROR "recall below the model card's floor: top-1 ${recall} < ${MIN_RECALL}, "
+                      "top-3 ${top3} < ${MIN_TOP3} or re-ranked ${rerank} < ${MIN_RERANK}")
 endif()
