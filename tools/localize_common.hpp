@@ -70,8 +70,8 @@ inline const std::set<std::string> ranking_options{"top", "refine", "refine-cand
     if (o.refine_iterations < 0)
         throw usage_error("--refine must be at least 0");
     if (o.refine_candidates < 1 || o.refine_candidates > o.top_n)
-        throw usage_error("--refine-candidates must lie in [1, --top = " +
-                          std::to_string(o.top_n) + "]");
+        throw usage_error("--refine-candidates must lie in [1, --top = " + std::to_string(o.top_n) +
+                          "]");
     if (o.refine_candidates > 1 && o.refine_iterations == 0)
         throw usage_error("--refine-candidates needs --refine K > 0");
     return o;

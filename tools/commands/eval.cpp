@@ -77,8 +77,8 @@ loc::EvaluationReport evaluate(const loc::TestSet& set, const spvloc::io::SafeTe
 }
 
 int run(const Args& args) {
-    std::set<std::string> allowed{"testset", "model", "json", "threads", "chance-seed", "limit",
-                                  "help"};
+    std::set<std::string> allowed{"testset",     "model", "json", "threads",
+                                  "chance-seed", "limit", "help"};
     allowed.insert(spvloc::cli::grid_options.begin(), spvloc::cli::grid_options.end());
     allowed.insert(spvloc::cli::ranking_options.begin(), spvloc::cli::ranking_options.end());
     args.allow_only(allowed);

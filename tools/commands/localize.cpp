@@ -74,11 +74,7 @@ nlohmann::ordered_json result_json(const loc::LocalizeResult& r, double prepare_
     j["candidates"] = nlohmann::ordered_json::array();
     // The final estimate first, then the other candidates in score order, each with its
     // refined pose (and that refinement's score) when it was refined.
-    std::vector<std::size_t> order{std::size_t(r.chosen)};
-    for (std::size_t i = 0; i < r.candidates.size(); ++i)
-        if (i != std::size_t(r.chosen))
-            order.push_back(i);
-    for (std::size_t i : order) {
+    for (std::size_t i : r.ranking()) {
         const auto& c = r.candidates[i];
         const Eigen::Vector3d p = c.final_pose().position_m();
         const Eigen::Quaterniond q = c.final_pose().quaternion();
@@ -130,8 +126,8 @@ void print_text(const std::string& image, const loc::LocalizeResult& r,
 }
 
 int run(const Args& args) {
-    std::set<std::string> allowed{"scene", "cache", "model",   "image", "images", "list",
-                                  "fov",   "json",  "viz",     "threads", "gt",   "help"};
+    std::set<std::string> allowed{"scene", "cache", "model", "image",   "images", "list",
+                                  "fov",   "json",  "viz",   "threads", "gt",     "help"};
     allowed.insert(spvloc::cli::grid_options.begin(), spvloc::cli::grid_options.end());
     allowed.insert(spvloc::cli::ranking_options.begin(), spvloc::cli::ranking_options.end());
     args.allow_only(allowed);

@@ -34,13 +34,13 @@ namespace spvloc::localize {
 
 /// Runtime options of one localization.
 struct LocalizeOptions {
-    int top_n = 3;              ///< candidates that get a pose (reference EVAL_TOP3)
-    int refine_iterations = 0;  ///< POSE_REFINE.MAX_ITERS (0 in every shipped reference config)
+    int top_n = 3;             ///< candidates that get a pose (reference EVAL_TOP3)
+    int refine_iterations = 0; ///< POSE_REFINE.MAX_ITERS (0 in every shipped reference config)
     /// Candidates refined (best score first, at most top_n); the final estimate is the one whose
     /// last refinement step scores highest. 1 refines the top-1 only, as the reference does.
     int refine_candidates = 1;
-    bool viewport_box = true;   ///< decode the best anchor's box in the chosen panorama
-    bool viewport_mask = false; ///< run the mask decoder on the chosen panorama
+    bool viewport_box = true;   ///< decode the best anchor's box in the top-1 panorama
+    bool viewport_mask = false; ///< run the mask decoder on the top-1 panorama
 };
 
 /// One refinement iteration: the panorama rendered at the previous estimate and its result.
@@ -79,10 +79,10 @@ struct LocalizeResult {
     std::vector<float> scores;         ///< score of every reference, ReferenceSet order
     int chosen = 0; ///< the candidate giving the final estimate (0 unless re-ranked by refinement)
     geometry::Pose pose; ///< the final estimate: candidates[chosen].final_pose()
-    /// Best anchor's decoded box in the chosen panorama (x1, y1, x2, y2) in panorama pixels;
+    /// Best anchor's decoded box in the top-1 panorama (x1, y1, x2, y2) in panorama pixels;
     /// x2 > 256 when it crosses the seam. All zero when not requested.
     std::array<float, 4> box_px{};
-    /// Viewport mask of the chosen panorama (128×256, 0/1), empty unless requested.
+    /// Viewport mask of the top-1 panorama (128×256, 0/1), empty unless requested.
     std::vector<std::uint8_t> mask;
     double fov_rad = 0.0; ///< horizontal FoV the network was conditioned on
     LocalizeTiming timing;
@@ -96,13 +96,20 @@ struct LocalizeResult {
         return candidates.at(std::size_t(chosen)).refinement;
     }
 
-    /// Every candidate's final pose, the final estimate first, then the others in score order:
-    /// the ranked list the evaluation scores.
-    [[nodiscard]] std::vector<geometry::Pose> ranked_poses() const {
-        std::vector<geometry::Pose> poses{pose};
+    /// Candidate indices, the final estimate's first, then the others in score order.
+    [[nodiscard]] std::vector<std::size_t> ranking() const {
+        std::vector<std::size_t> order{std::size_t(chosen)};
         for (std::size_t i = 0; i < candidates.size(); ++i)
-            if (int(i) != chosen)
-                poses.push_back(candidates[i].final_pose());
+            if (i != std::size_t(chosen))
+                order.push_back(i);
+        return order;
+    }
+
+    /// The candidates' final poses in ranking() order: the list the evaluation scores.
+    [[nodiscard]] std::vector<geometry::Pose> ranked_poses() const {
+        std::vector<geometry::Pose> poses;
+        for (std::size_t i : ranking())
+            poses.push_back(candidates[i].final_pose());
         return poses;
     }
 };
@@ -205,9 +212,9 @@ template <nn::NetworkConfig Config> class Localizer {
         if (options.refine_iterations > 0 && !renderer_)
             throw config_error("refinement needs the scene (a SceneRenderer), none was given");
         if (options.refine_candidates < 1 || options.refine_candidates > options.top_n)
-            throw config_error("refine_candidates must be in [1, top_n = " +
-                               std::to_string(options.top_n) + "], got " +
-                               std::to_string(options.refine_candidates));
+            throw config_error(
+                "refine_candidates must be in [1, top_n = " + std::to_string(options.top_n) +
+                "], got " + std::to_string(options.refine_candidates));
         LocalizeResult res;
         const auto t0 = clock::now();
         const tensor::Tensor<float> input = preprocess_query(image, Config::query_size);
