@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Held-out evaluation of a model (models/README.md): generates the test homes (seeds 20000000…,
 # disjoint from training and validation), cuts the FoV 90° / pitch-roll ±10° test set and runs
-# `spvloc eval` without and with one refinement iteration, writing OUT/eval_refine{0,1}.json.
+# `spvloc eval` without and with one refinement iteration (OUT/eval_refine{0,1}.json) and with the
+# top 3 refined and re-ranked (OUT/eval_rerank3.json).
 #   [HELDOUT_DATA=DIR] [SEED_BASE=20000000] scripts/heldout_eval.sh MODEL OUT [HOMES=24] [THREADS=2]
 # SEED_BASE=30000000 gives the selection set: same protocol, other homes, for choosing between
 # checkpoints without looking at the held-out set.
@@ -36,3 +37,6 @@ for refine in 0 1; do
   "$spvloc" eval --testset "$set_dir" --model "$model" --threads "$threads" --refine "$refine" \
     --json "$out/eval_refine$refine.json"
 done
+# The extension: the top 3 refined once each and re-ranked by their refinement scores.
+"$spvloc" eval --testset "$set_dir" --model "$model" --threads "$threads" --refine 1 \
+  --refine-candidates 3 --json "$out/eval_rerank3.json"
