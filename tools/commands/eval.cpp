@@ -138,8 +138,8 @@ int run(const Args& args) {
 const spvloc::cli::Registrar registrar{
     "eval",
     {"eval --testset DIR --model M.safetensors [--grid global|rooms] [--grid-step M] "
-     "[--height M] [--refine K] [--top N] [--json OUT] [--threads N] [--chance-seed N] "
-     "[--limit N]",
+     "[--height M] [--refine K] [--refine-candidates M] [--top N] [--json OUT] [--threads N] "
+     "[--chance-seed N] [--limit N]",
      "localize every query of a test set; recalls, medians, chance level, timing",
      {"help"},
      run}};
