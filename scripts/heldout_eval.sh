@@ -33,10 +33,14 @@ done
 [[ -f "$set_dir/testset.csv" ]] ||
   "$spvloc" testset "${scenes[@]}" --out "$set_dir" --fov 90 --pitch-range 10 --roll-range 10 \
     --per-pano 2 --furniture both --seed 1
-for refine in 0 1; do
-  "$spvloc" eval --testset "$set_dir" --model "$model" --threads "$threads" --refine "$refine" \
-    --json "$out/eval_refine$refine.json"
-done
+# evaluate NAME OPTIONS...: one `spvloc eval` setting into OUT/NAME.json.
+evaluate() {
+  local name=$1
+  shift
+  "$spvloc" eval --testset "$set_dir" --model "$model" --threads "$threads" "$@" \
+    --json "$out/$name.json"
+}
+evaluate eval_refine0 --refine 0
+evaluate eval_refine1 --refine 1
 # The extension: the top 3 refined once each and re-ranked by their refinement scores.
-"$spvloc" eval --testset "$set_dir" --model "$model" --threads "$threads" --refine 1 \
-  --refine-candidates 3 --json "$out/eval_rerank3.json"
+evaluate eval_rerank3 --refine 1 --refine-candidates 3
