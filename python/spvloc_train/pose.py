@@ -64,7 +64,7 @@ def matrix_to_quaternion(r: torch.Tensor) -> torch.Tensor:
         torch.stack([b, xy, t[:, 2], yz], dim=1),
         torch.stack([c, xz, yz, t[:, 3]], dim=1),
     ], dim=1) / (2 * torch.sqrt(torch.clamp(t, min=1e-12)))[:, :, None]  # fmt: skip
-    q = cand[torch.arange(m.shape[0]), t.argmax(dim=1)]
+    q = cand[torch.arange(m.shape[0], device=m.device), t.argmax(dim=1)]
     q = torch.where(q[:, :1] < 0, -q, q)
     return q.reshape(r.shape[:-2] + (4,))
 

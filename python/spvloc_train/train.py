@@ -2,7 +2,7 @@
 """Trains an SPVLoc model on procedurally generated homes, with data synthesised online.
 
     PYTHONPATH=python /usr/bin/python3 -m spvloc_train.train --config python/configs/mini.yaml \
-        --out runs/mini [--resume] [--steps N]
+        --out runs/mini [--resume] [--steps N] [--device cuda]
 
 Writes into --out: `train.log` (human-readable), `metrics.jsonl` (one JSON object per logged
 step and per validation), `last.pt` (model + optimiser + scheduler + step, for --resume),
@@ -54,6 +54,9 @@ DEFAULTS = {
         # weights, losses, gradients' accumulation and Adam in fp32. On AVX512-BF16 CPUs a
         # mini step is 2.1-2.6x faster; validation and the export stay fp32.
         "bf16": False,
+        # Where the network trains: "cpu", or "cuda" / "cuda:N" on a machine with a CUDA
+        # build of torch. Data synthesis stays on the CPU (data.threads).
+        "device": "cpu",
     },
 }
 
@@ -103,6 +106,30 @@ def milestones(cfg: dict) -> list:
 # Forward and losses
 
 
+def training_device(name: str) -> torch.device:
+    """The torch device of `train.device`; ValueError naming the key when it is not a CPU or
+    CUDA device, or CUDA is asked for and this torch cannot use it."""
+    try:
+        device = torch.device(name)
+    except (RuntimeError, TypeError) as e:
+        raise ValueError(f"train.device {name!r}: not a torch device ({e})") from None
+    if device.type not in ("cpu", "cuda"):
+        raise ValueError(f"train.device {name!r}: expected cpu, cuda or cuda:N")
+    if device.type == "cuda":
+        if not torch.cuda.is_available():
+            raise ValueError(f"train.device {name!r}: this torch has no usable CUDA device")
+        if (device.index or 0) >= torch.cuda.device_count():
+            raise ValueError(f"train.device {name!r}: only {torch.cuda.device_count()} CUDA "
+                             "device(s)")
+    return device
+
+
+def to_device(b: dict, device: torch.device) -> dict:
+    """A batch with its tensors on `device` (other entries as they are)."""
+    return {k: v.to(device, non_blocking=True) if isinstance(v, torch.Tensor) else v
+            for k, v in b.items()}
+
+
 def image_format(x: torch.Tensor, channels_last: bool) -> torch.Tensor:
     """An NCHW image tensor in the memory format the model runs in."""
     return x.contiguous(memory_format=torch.channels_last if channels_last else
@@ -113,8 +140,9 @@ def forward_batch(model, b: dict, channels_last: bool = False, bf16: bool = Fals
     """Runs the network on a training batch: B queries against K panoramas each. With `bf16`
     it runs under bfloat16 autocast and returns the outputs as fp32, for the losses."""
     n, k = b["query"].shape[0], b["panos_per_query"]
-    index = torch.arange(n).repeat_interleave(k)
-    with torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
+    device = b["query"].device
+    index = torch.arange(n, device=device).repeat_interleave(k)
+    with torch.autocast(device.type, dtype=torch.bfloat16, enabled=bf16):
         out = model(image_format(b["query"], channels_last),
                     image_format(b["pano"], channels_last), b["fov"], pano_query_index=index)
     return {name: v.float() for name, v in out.items()} if bf16 else out
@@ -162,8 +190,8 @@ def localize(model, query: torch.Tensor, fov: torch.Tensor, grid_m: np.ndarray,
         s = cls[..., 1].amax(dim=1)
         j = int(torch.argmax(s))
         _, _, dt, lq = model.pose(c["r_star_up"][j:j + 1], fov[i:i + 1])
-        pos.append(grid_m[j] + dt[0].double().numpy())
-        logq.append(lq[0].double().numpy())
+        pos.append(grid_m[j] + dt[0].double().cpu().numpy())
+        logq.append(lq[0].double().cpu().numpy())
         score.append(float(s[j]))
     return np.array(pos), np.array(logq), np.array(score)
 
@@ -171,14 +199,15 @@ def localize(model, query: torch.Tensor, fov: torch.Tensor, grid_m: np.ndarray,
 @torch.no_grad()
 def validate(model, homes: list, channels_last: bool = False) -> dict:
     """Top-1 recall (translation < 1 m; and < 1 m & < 30°) and medians over the < 1 m subset
-    (reference section 8), over every validation query."""
+    (reference section 8), over every validation query, on the model's device."""
     was_training = model.training
     model.eval()
+    device = next(model.parameters()).device
     err_t, err_r = [], []
     for h in homes:
-        pano_feat = model.encode_pano(image_format(h.grid_pano, channels_last))
-        pos, logq, _ = localize(model, image_format(h.query, channels_last), h.fov, h.grid_m,
-                                pano_feat)
+        pano_feat = model.encode_pano(image_format(h.grid_pano.to(device), channels_last))
+        pos, logq, _ = localize(model, image_format(h.query.to(device), channels_last),
+                                h.fov.to(device), h.grid_m, pano_feat)
         err_t.append(np.linalg.norm(pos - h.position_m, axis=1))
         err_r.append(quaternion_angle_deg(logq, h.log_q))
     model.train(was_training)
@@ -320,11 +349,13 @@ def train(cfg: dict, out: str, resume: bool = False, init: str | None = None) ->
     torch.manual_seed(int(cfg["seed"]))
     dcfg = data_config(cfg)
     channels_last = bool(tc["channels_last"])
+    device = training_device(str(tc["device"]))
     model = build_model(cfg["model"])
     if init:
         from .export import load_weights
 
         load_weights(init, model)  # the learned loss weights (not exported) start at 0
+    model = model.to(device)  # before the optimiser is built over its parameters
     if channels_last:
         model = model.to(memory_format=torch.channels_last)
     model.train()
@@ -377,6 +408,7 @@ def train(cfg: dict, out: str, resume: bool = False, init: str | None = None) ->
     while step < steps:
         t0 = time.time()
         _, b = next(stream)
+        b = to_device(b, device)
         t1 = time.time()
         out_b = forward_batch(model, b, channels_last, bool(tc["bf16"]))
         terms = batch_losses(model, criterion, b, out_b, bool(tc["decoder_loss"]))
@@ -441,6 +473,7 @@ def main(argv=None):
     ap.add_argument("--milestone-steps", type=int, nargs="+", metavar="S",
                     help="decay the lr at these steps (sets train.milestones to S / train.steps)")
     ap.add_argument("--threads", type=int, help="override train.threads (torch intra-op threads)")
+    ap.add_argument("--device", help="override train.device (cpu, cuda, cuda:N)")
     ap.add_argument("--init", help="start a new run from this exported .safetensors (not with --resume)")
     args = ap.parse_args(argv)
     if args.resume and os.path.exists(os.path.join(args.out, "config.yaml")):
@@ -457,6 +490,12 @@ def main(argv=None):
         cfg["train"]["milestones"] = [s / steps for s in ms]
     if args.threads is not None:
         cfg["train"]["threads"] = args.threads
+    if args.device is not None:
+        cfg["train"]["device"] = args.device
+    try:
+        training_device(str(cfg["train"]["device"]))
+    except ValueError as e:
+        ap.error(str(e))
     if args.init and args.resume:
         ap.error("--init starts a new run; --resume continues one: give one of them")
     train(cfg, args.out, resume=args.resume, init=args.init)

@@ -65,6 +65,30 @@ def test_milestone_steps_override(monkeypatch, capsys):
         assert "--milestone-steps" in capsys.readouterr().err
 
 
+def test_device_override_and_errors(monkeypatch, capsys):
+    seen = []
+    monkeypatch.setattr(train_mod, "train", lambda cfg, out, resume, init: seen.append(cfg))
+    mini = os.path.join(CONFIGS, "mini.yaml")
+    train_mod.main(["--config", mini, "--out", "unused"])
+    train_mod.main(["--config", mini, "--out", "unused", "--device", "cpu"])
+    assert [c["train"]["device"] for c in seen] == ["cpu", "cpu"]
+    assert train_mod.training_device("cpu") == torch.device("cpu")
+    bad = ["tpu", "meta", "cuda:x"] + ([] if torch.cuda.is_available() else ["cuda", "cuda:1"])
+    for name in bad:
+        with pytest.raises(ValueError, match=f"train.device '{name}'"):
+            train_mod.training_device(name)
+        with pytest.raises(SystemExit):
+            train_mod.main(["--config", mini, "--out", "unused", "--device", name])
+        assert "train.device" in capsys.readouterr().err
+    assert len(seen) == 2
+
+
+def test_to_device_moves_tensors_only():
+    b = {"query": torch.zeros(2, 3), "panos_per_query": 5}
+    moved = train_mod.to_device(b, torch.device("cpu"))
+    assert moved["panos_per_query"] == 5 and moved["query"].device.type == "cpu"
+
+
 def test_save_config_reports_changes(tmp_path):
     cfg = {"model": "mini", "train": {"steps": 2, "milestones": [0.5]}}
     assert train_mod.save_config(str(tmp_path), cfg) == []

@@ -1,7 +1,9 @@
 // SPDX-License-Identifier: Apache-2.0
 /// @file Evaluation on hand-made estimates: a fake localizer answers a hand-written test set and
-/// the report must hold the exact recalls, medians, top-3 recalls and chance level; plus the
+/// the report must hold the exact recalls, medians, top-3 recalls, room split and chance level;
+/// plus the
 /// test-set CSV reader's errors and the JSON report's keys.
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -55,7 +57,8 @@ Pose turned(const Pose& p, double deg, const Eigen::Vector3d& axis_world) {
     return {r * p.rotation(), p.position_m()};
 }
 
-/// Answers each query with hand-made estimates relative to its ground truth.
+/// Answers each query with hand-made estimates relative to its ground truth. Its rooms are
+/// 2.5 m wide strips along x (room k holds x in [2.5 k, 2.5 k + 2.5)).
 struct FakeLocalizer {
     const TestSet* set = nullptr;
     std::map<fs::path, std::vector<Eigen::Vector3d>> references;
@@ -89,6 +92,8 @@ struct FakeLocalizer {
             return {};
         }
     }
+
+    int room_at(double x_m, double /*y_m*/) const { return int(std::floor(x_m / 2.5)); }
 };
 static_assert(spvloc::localize::EvaluationBackend<FakeLocalizer>);
 
@@ -152,6 +157,14 @@ TEST_CASE("evaluation: hand-made estimates give the exact table") {
     CHECK(t2.median_rerr_deg == doctest::Approx(0.0).epsilon(1e-9));
     // Chance: the three queries of A are within 1 m of A's reference, B's two are not.
     CHECK(report.chance_recall_1m == doctest::Approx(0.6));
+    // Rooms: q0–q2 stay in their room; q3's top-1 (x + 3 m) is in another room, its third
+    // estimate 0 m off in 2-D; q4 has no estimate.
+    CHECK(report.rooms.room_recall == doctest::Approx(0.6));
+    CHECK(report.rooms.other_room == doctest::Approx(0.4));
+    CHECK(report.rooms.other_room_top3 == doctest::Approx(0.2));
+    CHECK(report.rooms.same_room == 0.0);
+    CHECK(report.rooms.same_room_top3 == 0.0);
+    CHECK(report.references_per_scene == doctest::Approx(1.0));
     CHECK(report.queries_per_s > 0.0);
     CHECK(report.prepare_s_per_scene >= 0.0);
 
@@ -160,8 +173,15 @@ TEST_CASE("evaluation: hand-made estimates give the exact table") {
         std::set<std::string> keys;
         for (const auto& [k, v] : j.items())
             keys.insert(k);
-        CHECK(keys == std::set<std::string>{"n", "6d", "2d", "chance_recall_1m", "queries_per_s",
+        CHECK(keys == std::set<std::string>{"n", "6d", "2d", "rooms", "chance_recall_1m",
+                                            "references_per_scene", "queries_per_s",
                                             "prepare_s_per_scene"});
+        std::set<std::string> room_keys;
+        for (const auto& [k, v] : j["rooms"].items())
+            room_keys.insert(k);
+        CHECK(room_keys == std::set<std::string>{"room_recall", "other_room", "other_room_top3",
+                                                 "same_room", "same_room_top3"});
+        CHECK(j["rooms"]["other_room_top3"].get<double>() == doctest::Approx(0.2));
         for (const char* kind : {"6d", "2d"}) {
             std::set<std::string> inner;
             for (const auto& [k, v] : j[kind].items())
@@ -181,7 +201,37 @@ TEST_CASE("evaluation: hand-made estimates give the exact table") {
         CHECK(text.find("6D        30.00         20.00      20.00") != std::string::npos);
         CHECK(text.find("2D         5.00          0.00      40.00") != std::string::npos);
         CHECK(text.find("1m recall 60.00 %") != std::string::npos);
+        CHECK(
+            text.find("rooms: top-1 in the right room 60.00 %; 2D failures in another room "
+                      "40.00 % (20.00 % fixed in the top 3), in the right room 0.00 % (0.00 %)") !=
+            std::string::npos);
+        CHECK(text.find("1.0 references per scene") != std::string::npos);
     }
+}
+
+TEST_CASE("evaluation: the room split of the failures") {
+    using spvloc::localize::QueryRooms;
+    const Pose gt;
+    const auto at = [](double x) { return Pose(Eigen::Matrix3d::Identity(), {x, 0, 0}); };
+    const std::vector<std::vector<Pose>> estimates{
+        {at(0.5)},                            // within 1 m, in another room (across a wall)
+        {at(2.0), at(0.2)},                   // right room, 2 m off; the second estimate fixes it
+        {at(3.0), at(5.0), at(4.0)},          // right room, nothing in the top 3 fixes it
+        {at(6.0), at(7.0), at(8.0), at(0.0)}, // another room; the fourth does not count
+        {at(9.0), at(0.9)},                   // another room; the second fixes it
+        {at(0.0)},                            // within 1 m; the truth is in no room
+    };
+    const std::vector<Pose> truth(estimates.size(), gt);
+    const std::vector<QueryRooms> rooms{{0, 1}, {0, 0}, {2, 2}, {0, 3}, {1, -1}, {-1, -1}};
+    const auto s = spvloc::localize::score_rooms(estimates, truth, rooms);
+    CHECK(s.room_recall == doctest::Approx(2.0 / 6));
+    CHECK(s.same_room == doctest::Approx(2.0 / 6));
+    CHECK(s.same_room_top3 == doctest::Approx(1.0 / 6));
+    CHECK(s.other_room == doctest::Approx(2.0 / 6));
+    CHECK(s.other_room_top3 == doctest::Approx(1.0 / 6));
+    CHECK_THROWS_AS((void)spvloc::localize::score_rooms(estimates, truth, {}),
+                    spvloc::config_error);
+    CHECK(spvloc::localize::score_rooms({}, {}, {}).room_recall == 0.0);
 }
 
 TEST_CASE("evaluation: no query within 1 m gives null medians and zero recalls") {

@@ -195,6 +195,10 @@ TEST_CASE("a pose head with known output composes the predicted world pose exact
     opt.refine_candidates = 4;
     CHECK_THROWS_WITH_AS((void)loc.localize(img, pi / 2, opt),
                          doctest::Contains("refine_candidates"), config_error);
+    opt.refine_candidates = 2; // re-ranking without refinement would silently do nothing
+    opt.refine_iterations = 0;
+    CHECK_THROWS_WITH_AS((void)loc.localize(img, pi / 2, opt),
+                         doctest::Contains("refine_iterations is 0"), config_error);
 }
 
 TEST_CASE("random mini weights: shapes, viewport outputs and input errors") {

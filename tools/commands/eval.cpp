@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 /// @file `spvloc eval`: localizes every query of a test set with a model and prints the paper's
-/// Table 1 columns (6-D and 2-D), the top-3 recall, a chance level and timings; `--json` writes
-/// the report (see localize/evaluation.hpp).
+/// Table 1 columns (6-D and 2-D), the top-3 recall, the failures split by room, a chance level
+/// and timings; `--json` writes the report (see localize/evaluation.hpp).
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -29,7 +29,7 @@ namespace loc = spvloc::localize;
 
 /// The real localizer as an EvaluationBackend: per scene it reads the folder, renders and
 /// encodes the grid's reference panoramas and builds a Localizer; per query it returns the
-/// top-n poses, the final estimate first (refined when refinement is on).
+/// top-n poses, the final estimate first (refined when refinement is on); rooms are the scene's.
 template <spvloc::nn::NetworkConfig Config> class NetworkBackend {
   public:
     NetworkBackend(const spvloc::io::SafeTensors& weights, const loc::GridSpec& grid,
@@ -55,6 +55,8 @@ template <spvloc::nn::NetworkConfig Config> class NetworkBackend {
     std::vector<spvloc::geometry::Pose> localize(const spvloc::io::Image& image, double fov_rad) {
         return localizer_->localize(image, fov_rad, options_).ranked_poses();
     }
+
+    int room_at(double x_m, double y_m) const { return spvloc::scene::room_at(*scene_, x_m, y_m); }
 
   private:
     const spvloc::io::SafeTensors* weights_;

@@ -2,13 +2,15 @@
 /// @file Evaluation of a localizer on a test set (reference section 8, the paper's Tables 1
 /// and 3): every scene is prepared once, every query localized, and the ranked estimates are
 /// scored with geometry::evaluate_poses into the 6-D and 2-D recall tables, the top-3 recall,
-/// a chance level and timings.
+/// a chance level, the split of the failures by room and timings.
 ///
 /// The localizer is any EvaluationBackend, so that the same code path scores the real network
 /// (`spvloc eval`) and hand-made estimates (the tests).
 #pragma once
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <concepts>
 #include <cstdint>
 #include <cstdio>
@@ -36,12 +38,15 @@ namespace spvloc::localize {
 /// (grid, reference panoramas, features) and returns its reference positions (world metres,
 /// the chance level draws from them); `localize(image, fov_rad)` returns the ranked
 /// world_from_camera estimates (best first, OpenCV axes, metres) of one query in the current
-/// scene, given its full horizontal FoV in radians.
+/// scene, given its full horizontal FoV in radians; `room_at(x_m, y_m)` is the index of the
+/// current scene's room whose floor holds that point, or -1 (scene::room_at).
 template <class B>
 concept EvaluationBackend = requires(B& backend, const std::filesystem::path& scene,
-                                     const io::Image& image, double fov_rad) {
+                                     const io::Image& image, double fov_rad, double x_m,
+                                     double y_m) {
     { backend.prepare(scene) } -> std::convertible_to<std::vector<Eigen::Vector3d>>;
     { backend.localize(image, fov_rad) } -> std::convertible_to<std::vector<geometry::Pose>>;
+    { backend.room_at(x_m, y_m) } -> std::convertible_to<int>;
 };
 
 /// The paper's Table 1 columns of one error kind (6-D: 3-D translation and rotation errors;
@@ -51,17 +56,39 @@ struct EvaluationTable {
     double top3_recall_1m = 0.0; ///< one of the first 3 estimates within 1 m
 };
 
+/// The rooms of one query: the room holding its true position and the one holding its top-1
+/// estimate (floor plan, (x, y)); -1 for none (or no estimate).
+struct QueryRooms {
+    int truth = -1;
+    int top1 = -1;
+};
+
+/// Where the top-1 estimates fall by room, as fractions of all queries. A failure (2-D error
+/// of at least 1 m) in another room, outside every room or without an estimate is a retrieval
+/// error between places; one in the query's room is a pose error within it. The `_top3`
+/// fractions are the failures of each kind that a later one of the first 3 estimates would
+/// have fixed (2-D error below 1 m).
+struct RoomSplit {
+    double room_recall = 0.0; ///< the top-1 estimate lies in the query's room
+    double other_room = 0.0;
+    double other_room_top3 = 0.0;
+    double same_room = 0.0;
+    double same_room_top3 = 0.0;
+};
+
 /// Result of evaluating a test set.
 struct EvaluationReport {
     std::size_t query_count = 0;
     std::size_t scene_count = 0;
     EvaluationTable pose_6d;
     EvaluationTable pose_2d;
+    RoomSplit rooms;
     /// Fraction of queries within 1 m (3-D) of a reference position drawn at random (seeded)
     /// from the query's scene: what guessing a reference panorama achieves.
     double chance_recall_1m = 0.0;
-    double queries_per_s = 0.0;       ///< queries / total time inside localize()
-    double prepare_s_per_scene = 0.0; ///< total time inside prepare() / scenes
+    double references_per_scene = 0.0; ///< mean number of reference positions of a scene
+    double queries_per_s = 0.0;        ///< queries / total time inside localize()
+    double prepare_s_per_scene = 0.0;  ///< total time inside prepare() / scenes
 };
 
 /// Runtime options of evaluate_test_set.
@@ -94,6 +121,40 @@ score_estimates(std::span<const std::vector<geometry::Pose>> estimates,
     return r;
 }
 
+/// The room split of ranked estimates (best first) against the ground truth, given each
+/// query's rooms. Throws config_error when the three lists differ in length.
+[[nodiscard]] inline RoomSplit score_rooms(std::span<const std::vector<geometry::Pose>> estimates,
+                                           std::span<const geometry::Pose> ground_truth,
+                                           std::span<const QueryRooms> rooms) {
+    if (estimates.size() != ground_truth.size() || rooms.size() != ground_truth.size())
+        throw config_error("evaluation: " + std::to_string(estimates.size()) + " estimate lists, " +
+                           std::to_string(rooms.size()) + " room pairs and " +
+                           std::to_string(ground_truth.size()) + " ground-truth poses");
+    RoomSplit split;
+    const std::size_t n = ground_truth.size();
+    if (n == 0)
+        return split;
+    const auto error_2d = [&](std::size_t i, std::size_t k) {
+        return geometry::pose_error(estimates[i][k], ground_truth[i]).translation_2d_m;
+    };
+    for (std::size_t i = 0; i < n; ++i) {
+        const bool same = rooms[i].truth >= 0 && rooms[i].top1 == rooms[i].truth;
+        split.room_recall += same;
+        const std::size_t count = estimates[i].size();
+        if (count > 0 && error_2d(i, 0) < 1.0)
+            continue;
+        bool later = false;
+        for (std::size_t k = 1; k < std::min<std::size_t>(3, count); ++k)
+            later = later || error_2d(i, k) < 1.0;
+        (same ? split.same_room : split.other_room) += 1;
+        (same ? split.same_room_top3 : split.other_room_top3) += later;
+    }
+    for (double* v : {&split.room_recall, &split.other_room, &split.other_room_top3,
+                      &split.same_room, &split.same_room_top3})
+        *v /= double(n);
+    return split;
+}
+
 /// Evaluates `backend` on every query of `set`: scenes are prepared once each, in order of
 /// first appearance; query images are decoded outside the timed calls. Throws config_error
 /// for an empty test set, a query image whose size differs from the test set's, or a scene
@@ -117,15 +178,17 @@ template <EvaluationBackend Backend>
     std::vector<std::vector<geometry::Pose>> estimates(n);
     std::vector<geometry::Pose> truth(n);
     std::vector<Eigen::Vector3d> chance(n);
+    std::vector<QueryRooms> rooms(n);
     scene::SynthRng rng(options.chance_seed);
     double prepare_s = 0.0, localize_s = 0.0;
-    std::size_t done = 0;
+    std::size_t done = 0, reference_count = 0;
     for (const std::filesystem::path& scene : scene_order) {
         const auto t0 = clock::now();
         const std::vector<Eigen::Vector3d> references = backend.prepare(scene);
         prepare_s += std::chrono::duration<double>(clock::now() - t0).count();
         if (references.empty())
             throw config_error(scene.string() + ": the scene has no reference positions");
+        reference_count += references.size();
         for (std::size_t i : by_scene[scene]) {
             const TestQuery& q = set.queries[i];
             const std::filesystem::path image_path = set.image_path(i);
@@ -140,21 +203,28 @@ template <EvaluationBackend Backend>
             localize_s += std::chrono::duration<double>(clock::now() - t1).count();
             truth[i] = ground_truth_pose(q, set.roll_axis);
             chance[i] = rng.pick(references);
+            const auto room_of = [&](const geometry::Pose& p) {
+                return int(backend.room_at(p.position_m().x(), p.position_m().y()));
+            };
+            rooms[i] = {room_of(truth[i]), estimates[i].empty() ? -1 : room_of(estimates[i][0])};
             if (options.progress)
                 options.progress(++done, n);
         }
     }
     EvaluationReport report = score_estimates(estimates, truth, chance);
+    report.rooms = score_rooms(estimates, truth, rooms);
     report.scene_count = scene_order.size();
+    report.references_per_scene = double(reference_count) / double(scene_order.size());
     report.queries_per_s = localize_s > 0.0 ? double(n) / localize_s : 0.0;
     report.prepare_s_per_scene = prepare_s / double(scene_order.size());
     return report;
 }
 
-/// The `--json` object of `spvloc eval`: {"n", "6d", "2d", "chance_recall_1m",
-/// "queries_per_s", "prepare_s_per_scene"}; "6d" and "2d" hold recall_10cm, recall_25cm,
-/// recall_50cm, recall_1m, recall_1m_30deg, top3_recall_1m (fractions), median_terr_cm and
-/// median_rerr_deg (null when no query is within 1 m).
+/// The `--json` object of `spvloc eval`: {"n", "6d", "2d", "rooms", "chance_recall_1m",
+/// "references_per_scene", "queries_per_s", "prepare_s_per_scene"}; "6d" and "2d" hold
+/// recall_10cm, recall_25cm, recall_50cm, recall_1m, recall_1m_30deg, top3_recall_1m
+/// (fractions), median_terr_cm and median_rerr_deg (null when no query is within 1 m);
+/// "rooms" holds the RoomSplit's fractions under their member names.
 [[nodiscard]] inline nlohmann::ordered_json report_json(const EvaluationReport& r) {
     const auto number = [](double v) {
         return std::isfinite(v) ? nlohmann::ordered_json(v) : nlohmann::ordered_json(nullptr);
@@ -175,14 +245,21 @@ template <EvaluationBackend Backend>
     j["n"] = r.query_count;
     j["6d"] = table(r.pose_6d);
     j["2d"] = table(r.pose_2d);
+    j["rooms"] = {{"room_recall", r.rooms.room_recall},
+                  {"other_room", r.rooms.other_room},
+                  {"other_room_top3", r.rooms.other_room_top3},
+                  {"same_room", r.rooms.same_room},
+                  {"same_room_top3", r.rooms.same_room_top3}};
     j["chance_recall_1m"] = r.chance_recall_1m;
+    j["references_per_scene"] = r.references_per_scene;
     j["queries_per_s"] = r.queries_per_s;
     j["prepare_s_per_scene"] = r.prepare_s_per_scene;
     return j;
 }
 
 /// The report as a text table in the paper's Table 1 layout (medians over queries within
-/// 1 m, recalls in percent), one row for 6-D and one for 2-D, then chance level and timing.
+/// 1 m, recalls in percent), one row for 6-D and one for 2-D, then the room split, chance
+/// level and timing.
 [[nodiscard]] inline std::string format_report(const EvaluationReport& r) {
     std::string out;
     char line[256];
@@ -200,10 +277,18 @@ template <EvaluationBackend Backend>
     };
     row("6D", r.pose_6d);
     row("2D", r.pose_2d);
+    const RoomSplit& s = r.rooms;
+    std::snprintf(line, sizeof line,
+                  "rooms: top-1 in the right room %.2f %%; 2D failures in another room %.2f %% "
+                  "(%.2f %% fixed in the top 3), in the right room %.2f %% (%.2f %%)\n",
+                  100.0 * s.room_recall, 100.0 * s.other_room, 100.0 * s.other_room_top3,
+                  100.0 * s.same_room, 100.0 * s.same_room_top3);
+    out += line;
     std::snprintf(line, sizeof line,
                   "chance (random reference position): 1m recall %.2f %%\n"
-                  "timing: %.3f queries/s, %.3f s prepare per scene\n",
-                  100.0 * r.chance_recall_1m, r.queries_per_s, r.prepare_s_per_scene);
+                  "timing: %.3f queries/s, %.3f s prepare per scene, %.1f references per scene\n",
+                  100.0 * r.chance_recall_1m, r.queries_per_s, r.prepare_s_per_scene,
+                  r.references_per_scene);
     out += line;
     return out;
 }

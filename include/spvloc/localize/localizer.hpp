@@ -37,7 +37,8 @@ struct LocalizeOptions {
     int top_n = 3;             ///< candidates that get a pose (reference EVAL_TOP3)
     int refine_iterations = 0; ///< POSE_REFINE.MAX_ITERS (0 in every shipped reference config)
     /// Candidates refined (best score first, at most top_n); the final estimate is the one whose
-    /// last refinement step scores highest. 1 refines the top-1 only, as the reference does.
+    /// last refinement step scores highest. 1 refines the top-1 only, as the reference does;
+    /// more than 1 needs refine_iterations > 0.
     int refine_candidates = 1;
     bool viewport_box = true;   ///< decode the best anchor's box in the top-1 panorama
     bool viewport_mask = false; ///< run the mask decoder on the top-1 panorama
@@ -215,6 +216,9 @@ template <nn::NetworkConfig Config> class Localizer {
             throw config_error(
                 "refine_candidates must be in [1, top_n = " + std::to_string(options.top_n) +
                 "], got " + std::to_string(options.refine_candidates));
+        if (options.refine_candidates > 1 && options.refine_iterations == 0)
+            throw config_error("refine_candidates = " + std::to_string(options.refine_candidates) +
+                               " re-ranks by refinement, but refine_iterations is 0");
         LocalizeResult res;
         const auto t0 = clock::now();
         const tensor::Tensor<float> input = preprocess_query(image, Config::query_size);
