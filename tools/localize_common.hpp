@@ -56,15 +56,18 @@ inline const std::set<std::string> grid_options{"grid", "grid-step", "height"};
 }
 
 /// Ranking options shared by localize and eval (names of the flags).
-inline const std::set<std::string> ranking_options{"top", "refine", "refine-candidates"};
+inline const std::set<std::string> ranking_options{"top", "refine", "refine-candidates",
+                                                   "candidate-spacing"};
 
-/// The LocalizeOptions of --top N (default 3), --refine K (default 0) and --refine-candidates M
-/// (default 1: refine the best M of the top N, keep the best-scoring refinement).
+/// The LocalizeOptions of --top N (default 3), --refine K (default 0), --refine-candidates M
+/// (default 1: refine the best M of the top N, keep the best-scoring refinement) and
+/// --candidate-spacing D (default 0: the top N are at least D metres apart in the floor plane).
 [[nodiscard]] inline localize::LocalizeOptions ranking_from_args(const Args& args) {
     localize::LocalizeOptions o;
     o.top_n = int(args.integer("top", 3));
     o.refine_iterations = int(args.integer("refine", 0));
     o.refine_candidates = int(args.integer("refine-candidates", 1));
+    o.candidate_spacing_m = args.number("candidate-spacing", 0.0);
     if (o.top_n < 1)
         throw usage_error("--top must be at least 1");
     if (o.refine_iterations < 0)
@@ -74,6 +77,8 @@ inline const std::set<std::string> ranking_options{"top", "refine", "refine-cand
                           "]");
     if (o.refine_candidates > 1 && o.refine_iterations == 0)
         throw usage_error("--refine-candidates needs --refine K > 0");
+    if (!(o.candidate_spacing_m >= 0.0))
+        throw usage_error("--candidate-spacing must be a distance in metres >= 0");
     return o;
 }
 

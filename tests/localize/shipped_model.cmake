@@ -3,10 +3,12 @@
 # cuts a FoV 90° / pitch-roll ±10° test set from them, runs `spvloc eval` with MODEL and fails
 # when the top-1 or top-3 recall at 1 m falls below MIN_RECALL / MIN_TOP3 (fractions), or the
 # top-1 recall with the top 3 refined once and re-ranked (--refine 1 --refine-candidates 3)
-# falls below MIN_RERANK. One thread: ctest runs two tests at once on two cores.
+# falls below MIN_RERANK, or the top-3 recall with the candidates spaced 1 m apart
+# (--candidate-spacing 1) falls below MIN_SPACED_TOP3 or its top-1 differs from the plain one.
+# One thread: ctest runs two tests at once on two cores.
 # cmake -DSPVLOC=bin/spvloc -DMODEL=m.safetensors -DOUT=dir -DSEED=N -DHOMES=K
-#       -DMIN_RECALL=r -DMIN_TOP3=r -DMIN_RERANK=r -P shipped_model.cmake
-foreach(var SPVLOC MODEL OUT SEED HOMES MIN_RECALL MIN_TOP3 MIN_RERANK)
+#       -DMIN_RECALL=r -DMIN_TOP3=r -DMIN_RERANK=r -DMIN_SPACED_TOP3=r -P shipped_model.cmake
+foreach(var SPVLOC MODEL OUT SEED HOMES MIN_RECALL MIN_TOP3 MIN_RERANK MIN_SPACED_TOP3)
   if(NOT DEFINED ${var})
     message(FATAL_ERROR "shipped_model.cmake: -D${var}=... is required")
   endif()
@@ -31,6 +33,8 @@ run(${SPVLOC} testset ${scenes} --out ${OUT}/testset --fov 90 --pitch-range 10 -
 run(${SPVLOC} eval --testset ${OUT}/testset --model ${MODEL} --threads 1 --json ${OUT}/eval.json)
 run(${SPVLOC} eval --testset ${OUT}/testset --model ${MODEL} --threads 1 --refine 1
     --refine-candidates 3 --json ${OUT}/eval_rerank.json)
+run(${SPVLOC} eval --testset ${OUT}/testset --model ${MODEL} --threads 1 --candidate-spacing 1
+    --json ${OUT}/eval_spaced.json)
 
 file(READ ${OUT}/eval.json report)
 string(JSON queries GET "${report}" n)
@@ -39,9 +43,18 @@ string(JSON top3 GET "${report}" 6d top3_recall_1m)
 string(JSON chance GET "${report}" chance_recall_1m)
 file(READ ${OUT}/eval_rerank.json report)
 string(JSON rerank GET "${report}" 6d recall_1m)
+file(READ ${OUT}/eval_spaced.json report)
+string(JSON spaced_top1 GET "${report}" 6d recall_1m)
+string(JSON spaced_top3 GET "${report}" 6d top3_recall_1m)
 message(STATUS "${queries} queries: top-1 R@1m ${recall}, top-3 ${top3}, re-ranked top-1 "
-               "${rerank}, chance ${chance} (floors ${MIN_RECALL} / ${MIN_TOP3} / ${MIN_RERANK})")
-if(recall LESS MIN_RECALL OR top3 LESS MIN_TOP3 OR rerank LESS MIN_RERANK)
+               "${rerank}, spaced top-3 ${spaced_top3}, chance ${chance} (floors ${MIN_RECALL} / "
+               "${MIN_TOP3} / ${MIN_RERANK} / ${MIN_SPACED_TOP3})")
+if(recall LESS MIN_RECALL OR top3 LESS MIN_TOP3 OR rerank LESS MIN_RERANK OR
+   spaced_top3 LESS MIN_SPACED_TOP3)
   message(FATAL_ERROR "recall below the model card's floor: top-1 ${recall} < ${MIN_RECALL}, "
-                      "top-3 ${top3} < ${MIN_TOP3} or re-ranked ${rerank} < ${MIN_RERANK}")
+                      "top-3 ${top3} < ${MIN_TOP3}, re-ranked ${rerank} < ${MIN_RERANK} or "
+                      "spaced top-3 ${spaced_top3} < ${MIN_SPACED_TOP3}")
+endif()
+if(NOT spaced_top1 EQUAL recall)
+  message(FATAL_ERROR "spacing the candidates changed the top-1: ${spaced_top1} != ${recall}")
 endif()

@@ -2,8 +2,10 @@
 /// @file End-to-end localization mechanics on generated homes: prepare (render + encode), the
 /// reference cache round trip and its refusal of mismatches, pose composition with a pose head
 /// of known output, refinement bookkeeping, and shapes/plumbing with random mini weights.
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
+#include <numeric>
 
 #include <doctest/doctest.h>
 
@@ -199,6 +201,70 @@ TEST_CASE("a pose head with known output composes the predicted world pose exact
     opt.refine_iterations = 0;
     CHECK_THROWS_WITH_AS((void)loc.localize(img, pi / 2, opt),
                          doctest::Contains("refine_iterations is 0"), config_error);
+
+    // Candidate spacing: the estimates are reference + Δt here, so the picks must be the
+    // greedy choice over the references in score order, from the best 4 · top_n.
+    opt.refine_candidates = 1;
+    opt.candidate_spacing_m = 1.5; // passes over grid neighbours (1.2 m), keeps diagonals
+    const auto spaced = loc.localize(img, pi / 2, opt);
+    REQUIRE(spaced.candidates.size() == 3);
+    std::vector<int> order(std::size_t(refs.size()));
+    std::iota(order.begin(), order.end(), 0);
+    std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
+        return res.scores[std::size_t(a)] > res.scores[std::size_t(b)];
+    });
+    std::vector<int> expect, passed;
+    for (std::size_t i = 0; i < std::min<std::size_t>(12, order.size()); ++i) {
+        const Eigen::Vector3d& p = refs.positions_m[std::size_t(order[i])];
+        const bool apart = std::all_of(expect.begin(), expect.end(), [&](int j) {
+            return (refs.positions_m[std::size_t(j)] - p).head<2>().norm() >= 1.5;
+        });
+        if (expect.size() < 3)
+            (apart ? expect : passed).push_back(order[i]);
+    }
+    for (std::size_t i = 0; expect.size() < 3 && i < passed.size(); ++i)
+        expect.push_back(passed[i]);
+    for (std::size_t i = 0; i < 3; ++i) {
+        const auto& c = spaced.candidates[i];
+        CHECK(c.reference_index == expect[i]);
+        const Eigen::Vector3d at = refs.positions_m[std::size_t(c.reference_index)] + dt;
+        CHECK((c.pose.position_m() - at).norm() < 1e-5);
+    }
+    CHECK(spaced.candidates[0].reference_index == res.candidates[0].reference_index);
+    CHECK(expect != std::vector<int>{res.candidates[0].reference_index,
+                                     res.candidates[1].reference_index,
+                                     res.candidates[2].reference_index}); // the option acts
+    opt.candidate_spacing_m = -1.0;
+    CHECK_THROWS_WITH_AS((void)loc.localize(img, pi / 2, opt),
+                         doctest::Contains("candidate_spacing_m"), config_error);
+}
+
+TEST_CASE("spaced candidates: greedy in rank order, topped up with the passed-over ones") {
+    const auto at = [](int id, double x, double y, double z = 1.4) {
+        localize::Candidate c;
+        c.pose = geometry::Pose(Eigen::Matrix3d::Identity(), {x, y, z});
+        c.reference_index = id;
+        return c;
+    };
+    const std::vector<localize::Candidate> ranked{at(0, 0, 0),    at(5, 0.5, 0, 3.0), at(20, 2, 0),
+                                                  at(29, 2, 0.9), at(3, 0, 3),        at(55, 5, 5)};
+    const auto ids = [](const std::vector<localize::Candidate>& cs) {
+        std::vector<int> v;
+        for (const auto& c : cs)
+            v.push_back(c.reference_index);
+        return v;
+    };
+    // 1 m: (0.5, 0) is too close to (0, 0) (z does not count), (2, 0.9) to (2, 0).
+    CHECK(ids(localize::spaced_candidates(ranked, 3, 1.0)) == std::vector<int>{0, 20, 3});
+    CHECK(ids(localize::spaced_candidates(ranked, 4, 1.0)) == std::vector<int>{0, 20, 3, 55});
+    // Exactly the spacing apart counts as apart.
+    CHECK(ids(localize::spaced_candidates(ranked, 2, 0.5)) == std::vector<int>{0, 5});
+    // Not enough distinct places: the passed-over ones follow in rank order.
+    CHECK(ids(localize::spaced_candidates(ranked, 6, 4.0)) ==
+          std::vector<int>{0, 55, 5, 20, 29, 3});
+    // 0 keeps the first n.
+    CHECK(ids(localize::spaced_candidates(ranked, 3, 0.0)) == std::vector<int>{0, 5, 20});
+    CHECK(localize::spaced_candidates({}, 3, 1.0).empty());
 }
 
 TEST_CASE("random mini weights: shapes, viewport outputs and input errors") {

@@ -117,11 +117,11 @@ int run(const Args& args) {
     };
     std::fprintf(stderr,
                  "eval: %zu queries, model %s (%s), %s grid %.2f m at z %.2f m, top %d, "
-                 "refine %d (of %d candidates)\n",
+                 "refine %d (of %d candidates), candidate spacing %.2f m\n",
                  set.queries.size(), model.c_str(), arch.c_str(),
                  std::string(loc::grid_scheme_name(grid.scheme)).c_str(), grid.step_mm * 1e-3,
                  grid.height_mm * 1e-3, options.top_n, options.refine_iterations,
-                 options.refine_candidates);
+                 options.refine_candidates, options.candidate_spacing_m);
     const loc::EvaluationReport report =
         spvloc::cli::with_architecture(weights, [&]<class Config>() {
             return evaluate<Config>(set, weights, grid, options, eval_options);
@@ -140,7 +140,8 @@ int run(const Args& args) {
 const spvloc::cli::Registrar registrar{
     "eval",
     {"eval --testset DIR --model M.safetensors [--grid global|rooms] [--grid-step M] "
-     "[--height M] [--refine K] [--refine-candidates M] [--top N] [--json OUT] [--threads N] "
+     "[--height M] [--refine K] [--refine-candidates M] [--candidate-spacing D] [--top N] "
+     "[--json OUT] [--threads N] "
      "[--chance-seed N] [--limit N]",
      "localize every query of a test set; recalls, medians, chance level, timing",
      {"help"},

@@ -3,7 +3,8 @@
 /// encode once, score every reference (the query-only parts F̂ and F̃ computed once), take the
 /// top n, run the pose head on them, compose world poses, and optionally refine by rendering a
 /// new panorama at the estimate. Refining more than the top-1 candidate and keeping the one whose
-/// refinement scores best (`refine_candidates`) is an extension of the reference, off by default.
+/// refinement scores best (`refine_candidates`) and spacing the candidates apart
+/// (`candidate_spacing_m`) are extensions of the reference, off by default.
 ///
 /// Thread-safety: a Localizer owns its network, whose workspace makes it single-threaded. Use
 /// one Localizer per thread; they may share one immutable ReferenceSet and one SceneRenderer
@@ -32,6 +33,10 @@
 
 namespace spvloc::localize {
 
+/// With LocalizeOptions::candidate_spacing_m, the spaced candidates are drawn from this many
+/// times top_n of the best references.
+inline constexpr int candidate_pool_factor = 4;
+
 /// Runtime options of one localization.
 struct LocalizeOptions {
     int top_n = 3;             ///< candidates that get a pose (reference EVAL_TOP3)
@@ -40,6 +45,11 @@ struct LocalizeOptions {
     /// last refinement step scores highest. 1 refines the top-1 only, as the reference does;
     /// more than 1 needs refine_iterations > 0.
     int refine_candidates = 1;
+    /// Candidates whose estimates lie closer than this (metres, floor plane) to a better
+    /// candidate's are passed over, so that the top n are distinct places; they are drawn from
+    /// the best candidate_pool_factor · top_n references. 0 takes the top n by score, as the
+    /// reference does.
+    double candidate_spacing_m = 0.0;
     bool viewport_box = true;   ///< decode the best anchor's box in the top-1 panorama
     bool viewport_mask = false; ///< run the mask decoder on the top-1 panorama
 };
@@ -76,7 +86,7 @@ struct LocalizeTiming {
 
 /// The outcome of one localization.
 struct LocalizeResult {
-    std::vector<Candidate> candidates; ///< top n, best score first
+    std::vector<Candidate> candidates; ///< top n, best score first (spaced ones first if spaced)
     std::vector<float> scores;         ///< score of every reference, ReferenceSet order
     int chosen = 0; ///< the candidate giving the final estimate (0 unless re-ranked by refinement)
     geometry::Pose pose; ///< the final estimate: candidates[chosen].final_pose()
@@ -114,6 +124,25 @@ struct LocalizeResult {
         return poses;
     }
 };
+
+/// The first n of `ranked` (best first) whose estimates lie at least `spacing_m` apart in the
+/// floor plane from every earlier pick, in rank order; when fewer than n qualify, the passed-over
+/// ones follow in rank order. spacing_m = 0 keeps the first n.
+[[nodiscard]] inline std::vector<Candidate> spaced_candidates(const std::vector<Candidate>& ranked,
+                                                              int n, double spacing_m) {
+    std::vector<Candidate> picked, passed;
+    for (const Candidate& c : ranked) {
+        if (int(picked.size()) == n)
+            break;
+        const bool apart = std::all_of(picked.begin(), picked.end(), [&](const Candidate& p) {
+            return (p.pose.position_m() - c.pose.position_m()).head<2>().norm() >= spacing_m;
+        });
+        (apart ? picked : passed).push_back(c);
+    }
+    for (std::size_t i = 0; int(picked.size()) < n && i < passed.size(); ++i)
+        picked.push_back(passed[i]);
+    return picked;
+}
 
 /// Where a refinement panorama is rendered for an estimate: the estimate itself when its (x, y)
 /// lies on a room floor, otherwise the closest floor point of the nearest room (moved 5 cm
@@ -216,6 +245,9 @@ template <nn::NetworkConfig Config> class Localizer {
             throw config_error(
                 "refine_candidates must be in [1, top_n = " + std::to_string(options.top_n) +
                 "], got " + std::to_string(options.refine_candidates));
+        if (!(options.candidate_spacing_m >= 0.0) || !std::isfinite(options.candidate_spacing_m))
+            throw config_error("candidate_spacing_m must be a finite distance >= 0, got " +
+                               std::to_string(options.candidate_spacing_m));
         if (options.refine_candidates > 1 && options.refine_iterations == 0)
             throw config_error("refine_candidates = " + std::to_string(options.refine_candidates) +
                                " re-ranks by refinement, but refine_iterations is 0");
@@ -232,29 +264,35 @@ template <nn::NetworkConfig Config> class Localizer {
         const auto t3 = clock::now();
 
         // Top n by score, descending; ties keep reference order. Fewer references than n
-        // repeat the last one, as the reference does.
+        // repeat the last one, as the reference does. With a candidate spacing the pose head
+        // runs on a larger pool, and the spaced candidates are picked from its estimates.
         std::vector<int> order(static_cast<std::size_t>(p), 0);
         std::iota(order.begin(), order.end(), 0);
         std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
             return res.scores[std::size_t(a)] > res.scores[std::size_t(b)];
         });
         const int n = options.top_n;
-        std::vector<int> chosen;
-        for (int i = 0; i < n; ++i)
-            chosen.push_back(order[std::size_t(std::min(i, p - 1))]);
-        gather(chosen);
+        const int pool = options.candidate_spacing_m > 0.0
+                             ? std::max(n, std::min(p, candidate_pool_factor * n))
+                             : n;
+        std::vector<int> pooled;
+        for (int i = 0; i < pool; ++i)
+            pooled.push_back(order[std::size_t(std::min(i, p - 1))]);
+        gather(pooled);
         net_.correlate(query_, selected_.view(), nullptr, r_star_, r_star_up_);
         net_.pose(r_star_up_, float(res.fov_rad), pose_out_);
-        for (int i = 0; i < n; ++i) {
+        std::vector<Candidate> ranked;
+        for (int i = 0; i < pool; ++i) {
             Candidate c;
-            c.reference_index = chosen[std::size_t(i)];
+            c.reference_index = pooled[std::size_t(i)];
             c.score = res.scores[std::size_t(c.reference_index)];
             c.delta_t_m = row(pose_out_.delta_t, i);
             c.log_q = row(pose_out_.log_q, i);
             c.pose = geometry::pose_from_network(
                 c.log_q, refs_->positions_m[std::size_t(c.reference_index)], c.delta_t_m);
-            res.candidates.push_back(c);
+            ranked.push_back(c);
         }
+        res.candidates = spaced_candidates(ranked, n, options.candidate_spacing_m);
         res.pose = res.candidates.front().pose;
         const auto t4 = clock::now();
         if (options.viewport_box || options.viewport_mask)
