@@ -77,7 +77,7 @@ inline const std::set<std::string> ranking_options{"top", "refine", "refine-cand
                           "]");
     if (o.refine_candidates > 1 && o.refine_iterations == 0)
         throw usage_error("--refine-candidates needs --refine K > 0");
-    if (!(o.candidate_spacing_m >= 0.0))
+    if (o.candidate_spacing_m < 0.0) // number() already refuses NaN and infinities
         throw usage_error("--candidate-spacing must be a distance in metres >= 0");
     return o;
 }

@@ -141,8 +141,7 @@ const spvloc::cli::Registrar registrar{
     "eval",
     {"eval --testset DIR --model M.safetensors [--grid global|rooms] [--grid-step M] "
      "[--height M] [--refine K] [--refine-candidates M] [--candidate-spacing D] [--top N] "
-     "[--json OUT] [--threads N] "
-     "[--chance-seed N] [--limit N]",
+     "[--json OUT] [--threads N] [--chance-seed N] [--limit N]",
      "localize every query of a test set; recalls, medians, chance level, timing",
      {"help"},
      run}};

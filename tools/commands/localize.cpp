@@ -231,8 +231,7 @@ const spvloc::cli::Registrar registrar{
     "localize",
     {"localize (--scene SCENE | --cache CACHE) --model M (--image IMG | --images DIR | --list "
      "FILE) --fov DEG [--top N --refine K --refine-candidates M --candidate-spacing D --json "
-     "--viz F.png "
-     "--gt X,Y,Z,YAW_DEG --threads N --grid global|rooms --grid-step M --height M]",
+     "--viz F.png --gt X,Y,Z,YAW_DEG --threads N --grid global|rooms --grid-step M --height M]",
      "6-DoF pose of a photo in a scene (JSON with --json; one result per image)",
      {"json", "help"},
      run}};

@@ -245,7 +245,7 @@ template <nn::NetworkConfig Config> class Localizer {
             throw config_error(
                 "refine_candidates must be in [1, top_n = " + std::to_string(options.top_n) +
                 "], got " + std::to_string(options.refine_candidates));
-        if (!(options.candidate_spacing_m >= 0.0) || !std::isfinite(options.candidate_spacing_m))
+        if (!std::isfinite(options.candidate_spacing_m) || options.candidate_spacing_m < 0.0)
             throw config_error("candidate_spacing_m must be a finite distance >= 0, got " +
                                std::to_string(options.candidate_spacing_m));
         if (options.refine_candidates > 1 && options.refine_iterations == 0)
