@@ -21,21 +21,8 @@ model=$1 out=$2 homes=${3:-24} threads=${4:-2} base=${SEED_BASE:-20000000}
 spvloc=build/bin/spvloc
 data=${HELDOUT_DATA:-$out}
 set_dir="$data/testset_90_10_10"
-if [[ -f "$set_dir/testset.csv" ]] && ! grep -q "/home_$base\$" "$set_dir/testset.csv"; then
-  echo "error: $set_dir was cut from other homes than seeds $base…; use another HELDOUT_DATA" >&2
-  exit 2
-fi
-mkdir -p "$out" "$data"
-scenes=()
-for ((i = 0; i < homes; ++i)); do
-  s=$((base + i))
-  [[ -f "$data/home_$s/annotation_3d.json" ]] ||
-    "$spvloc" synth --seed "$s" --furnished --out "$data/home_$s" >/dev/null
-  scenes+=("$data/home_$s")
-done
-[[ -f "$set_dir/testset.csv" ]] ||
-  "$spvloc" testset "${scenes[@]}" --out "$set_dir" --fov 90 --pitch-range 10 --roll-range 10 \
-    --per-pano 2 --furniture both --seed 1
+mkdir -p "$out"
+scripts/make_testset.sh "$base" "$data" "$homes"
 # evaluate NAME OPTIONS...: one `spvloc eval` setting into OUT/NAME.json.
 evaluate() {
   local name=$1

@@ -103,11 +103,22 @@ PYBIND11_MODULE(spvloc_py, m) {
     m.def("set_threads", &set_thread_count, py::arg("n"),
           "Threads of the C++ code (OpenMP); n <= 0 keeps the current setting.");
     m.def("thread_count", &thread_count);
+    m.def(
+        "rotation_target",
+        [](double yaw_deg, double pitch_deg, double roll_deg) {
+            const auto l = geometry::network_rotation_target(
+                query_pose_deg({0, 0, 0}, yaw_deg, pitch_deg, roll_deg));
+            return std::vector<double>{l.x(), l.y(), l.z()};
+        },
+        py::arg("yaw_deg"), py::arg("pitch_deg"), py::arg("roll_deg"),
+        "Network rotation target (half-angle log-quaternion of R_w2c) of a query's angles, as "
+        "test sets give them (corrected roll axis).");
 
     py::class_<render::TrainingHome>(m, "Home",
                                      "A generated home (furnished; the photo renderer can hide "
                                      "the furniture) with its renderers. Metres, world z up.")
-        .def(py::init<std::uint64_t>(), py::arg("seed"))
+        .def(py::init<std::uint64_t, int>(), py::arg("seed"),
+             py::arg("max_rooms") = scene::SynthOptions{}.max_rooms)
         .def_property_readonly("seed", &render::TrainingHome::seed)
         .def_property_readonly("room_count",
                                [](const render::TrainingHome& h) { return h.scene().rooms.size(); })
@@ -258,10 +269,19 @@ PYBIND11_MODULE(spvloc_py, m) {
            int pano_height, int pano_width, double fov_min_deg, double fov_max_deg,
            int pitch_range_deg, int roll_range_deg, bool valid_yaw, bool paper_roll,
            double furnished_prob, double capture_min_m, double capture_max_m, int near_samples,
-           int far_samples, const std::vector<double>& offsets_m, bool filter_samples,
-           int threads) {
+           int far_samples, const std::vector<double>& offsets_m, bool filter_samples, int threads,
+           int photo_size, double fov_focus_prob, const std::vector<double>& fov_focus_deg,
+           int home_max_rooms) {
             render::TrainingSampleOptions o;
+            o.home_max_rooms = home_max_rooms;
             o.query_size = query_size;
+            o.photo_size = photo_size;
+            o.fov_focus_prob = fov_focus_prob;
+            if (fov_focus_deg.size() != 2)
+                throw config_error("make_batch: fov_focus_deg needs 2 values (min, max), got " +
+                                   std::to_string(fov_focus_deg.size()));
+            o.fov_focus_min_deg = fov_focus_deg[0];
+            o.fov_focus_max_deg = fov_focus_deg[1];
             o.pano_height = pano_height;
             o.pano_width = pano_width;
             o.fov_min_deg = fov_min_deg;
@@ -288,10 +308,10 @@ PYBIND11_MODULE(spvloc_py, m) {
                 t = render::make_training_batch(home_seeds, seed, o);
             }
             const auto b = py::ssize_t(t.batch), k = py::ssize_t(t.references);
-            const auto s = py::ssize_t(t.query_size), h = py::ssize_t(t.pano_height),
-                       w = py::ssize_t(t.pano_width);
+            const auto s = py::ssize_t(t.query_size), ps = py::ssize_t(t.photo_size),
+                       h = py::ssize_t(t.pano_height), w = py::ssize_t(t.pano_width);
             py::dict d;
-            d["query_rgb"] = to_numpy(t.query_rgb, {b, s, s, 3});
+            d["query_rgb"] = to_numpy(t.query_rgb, {b, ps, ps, 3});
             d["query_semantic"] = to_numpy(t.query_semantic, {b, s, s});
             d["query_normal"] = to_numpy(t.query_normal, {b, s, s, 3});
             d["fov_rad"] = to_numpy(t.fov_rad, {b});
@@ -320,7 +340,9 @@ PYBIND11_MODULE(spvloc_py, m) {
         py::arg("furnished_prob") = 0.5, py::arg("capture_min_m") = 1.2,
         py::arg("capture_max_m") = 1.8, py::arg("near_samples") = 4, py::arg("far_samples") = 1,
         py::arg("offsets_m") = std::vector<double>{1.4, 1.4, 0.3}, py::arg("filter_samples") = true,
-        py::arg("threads") = 0,
+        py::arg("threads") = 0, py::arg("photo_size") = 0, py::arg("fov_focus_prob") = 0.0,
+        py::arg("fov_focus_deg") = std::vector<double>{75.0, 105.0},
+        py::arg("home_max_rooms") = scene::SynthOptions{}.max_rooms,
         "Synthesises a training batch (one sample per home seed) without the GIL; returns a dict "
         "of numpy arrays (see docs/training.md).");
 }

@@ -20,6 +20,13 @@ data:
   far_samples: 1
   pano_offsets_m: [1.4, 1.4, 0.3]
   filter_samples: true
+  # Beyond the reference (model issue, docs/training.md "Training for the test's decision"):
+  photo_size: 256             # photo rendered at 256² and resized to 128² with antialiasing
+  fov_focus_prob: 0.5         # half the queries at FoV 75-105°, the rest 45-135°
+  fov_focus_deg: [75, 105]
+  home_max_rooms: 16          # training homes of 1-16 rooms (the test homes: 1-10)
+  queries_per_home: 4         # 2 homes x 4 queries: wrong-room negatives between them
+  val_testset: validation/testset_90_10_10  # scripts/make_testset.sh 40000000 validation
 train:
   batch_size: 8               # queries per step (x5 reference panoramas)
   steps: 20000
@@ -29,9 +36,12 @@ train:
   threads: 2
   augment: true
   log_every: 20
-  val_every: 500
+  val_every: 1500
   ckpt_every: 250
   decoder_loss: true
   prefetch: true              # synthesise batch n+1 in a thread while batch n trains
   channels_last: true         # NHWC activations (2x faster mini steps on CPU)
   bf16: true                  # bfloat16 autocast forward (2.1x faster steps on AVX512-BF16)
+  negative_weight: 1.0        # focal loss of the wrong-room pairs, weighted like classification
+  ranking_weight: 0.5         # InfoNCE over each query's panoramas (max-anchor logits)
+  ranking_temperature: 1.0

@@ -8,8 +8,10 @@ turns its numpy arrays into torch tensors, applies the reference's query augment
 """
 from __future__ import annotations
 
+import csv
 import glob
 import importlib
+import json
 import os
 import sys
 from concurrent.futures import ThreadPoolExecutor
@@ -17,6 +19,8 @@ from dataclasses import dataclass
 
 import numpy as np
 import torch
+import torch.nn.functional as F
+import torchvision.io
 import torchvision.transforms as T
 
 IMAGENET_MEAN = (0.485, 0.456, 0.406)
@@ -72,6 +76,19 @@ class DataConfig:
     pano_offsets_m: tuple = (1.4, 1.4, 0.3)
     filter_samples: bool = True
     threads: int = 0  # OpenMP threads of the generator (0: library default)
+    # The photo is rendered at photo_size² (0: the query size) and resized to the query size
+    # with an antialiased filter, as test crops (320²) are: band-limited like real photos.
+    photo_size: int = 0
+    # With this probability the FoV comes from fov_focus_deg instead of fov_deg.
+    fov_focus_prob: float = 0.0
+    fov_focus_deg: tuple = (75.0, 105.0)
+    home_max_rooms: int = 10  # the generator's room-count upper bound for training homes
+    # Queries per home in a batch: batch_size / queries_per_home homes, so that each query
+    # also meets the other queries' panoramas of other rooms (wrong-room negatives).
+    queries_per_home: int = 1
+    # Validation on a test set cut by `spvloc testset` (scripts/make_testset.sh) from generated
+    # homes (folders home_<seed>), instead of val_homes direct renders; "" keeps those.
+    val_testset: str = ""
 
     def __post_init__(self):
         if self.train_seed_start + self.train_homes > self.val_seed_start and \
@@ -93,7 +110,10 @@ def sampler_options(data: DataConfig, query_size: int, pano_size=(128, 256), tra
                 far_samples=int(data.far_samples) if train else 0,
                 offsets_m=tuple(float(v) for v in data.pano_offsets_m),
                 filter_samples=bool(data.filter_samples) if train else True,
-                threads=int(data.threads))
+                threads=int(data.threads), photo_size=int(data.photo_size),
+                fov_focus_prob=float(data.fov_focus_prob),
+                fov_focus_deg=tuple(float(v) for v in data.fov_focus_deg),
+                home_max_rooms=int(data.home_max_rooms))
 
 
 class QueryAugmentation:
@@ -124,9 +144,33 @@ def normalise_query(images: torch.Tensor) -> torch.Tensor:
     return (images - mean) / std
 
 
-def query_to_tensor(rgb: np.ndarray) -> torch.Tensor:
-    """(B, H, W, 3) uint8 RGB -> (B, 3, H, W) float in [0, 1]."""
-    return torch.from_numpy(np.ascontiguousarray(rgb)).permute(0, 3, 1, 2).float().div_(255.0)
+def query_to_tensor(rgb: np.ndarray, size: int | None = None) -> torch.Tensor:
+    """(B, H, W, 3) uint8 RGB -> (B, 3, S, S) float in [0, 1], resized to `size` (default: as
+    it is) with the antialiased bilinear filter the localizer applies to test crops."""
+    q = torch.from_numpy(np.ascontiguousarray(rgb)).permute(0, 3, 1, 2).float().div_(255.0)
+    if size is not None and tuple(q.shape[-2:]) != (size, size):
+        q = F.interpolate(q, size=(size, size), mode="bilinear", align_corners=False,
+                          antialias=True).clamp_(0.0, 1.0)
+    return q
+
+
+def negative_pairs(raw: dict) -> tuple:
+    """Wrong-room negatives of a batch: (query index, pano index) of every panorama of another
+    query of the same home that lies in another room than the query (its viewport is empty by
+    the reference's rule). Panoramas in the query's room are left out (their viewport is not
+    known). Pano indices count in the flattened (B*K) order."""
+    seeds, room, pano_room = raw["home_seed"], raw["query_room"], raw["pano_room"]
+    b, k = pano_room.shape
+    qi, pi = [], []
+    for i in range(b):
+        for j in range(b):
+            if j == i or seeds[j] != seeds[i]:
+                continue
+            for r in range(k):
+                if pano_room[j, r] >= 0 and pano_room[j, r] != room[i]:
+                    qi.append(i)
+                    pi.append(j * k + r)
+    return (torch.tensor(qi, dtype=torch.long), torch.tensor(pi, dtype=torch.long))
 
 
 def to_training_tensors(raw: dict, augment: QueryAugmentation | None) -> dict:
@@ -134,9 +178,10 @@ def to_training_tensors(raw: dict, augment: QueryAugmentation | None) -> dict:
 
     Returns query (B,3,S,S) normalised, query_semantic (B,S,S) int64, query_normal (B,3,S,S),
     fov (B,), pano (B*K,1,H,W) class ids as float, mask (B*K,H,W) float, box (B*K,4),
-    box_label (B*K,), delta_t (B*K,3) metres, near (B*K,) bool, log_q (B,3).
+    box_label (B*K,), delta_t (B*K,3) metres, near (B*K,) bool, log_q (B,3), negative_pairs
+    (query index (M,), pano index (M,)) (negative_pairs() above).
     """
-    q = query_to_tensor(raw["query_rgb"])
+    q = query_to_tensor(raw["query_rgb"], raw["query_semantic"].shape[1])
     if augment is not None:
         q = augment(q)
     b, k = raw["pano_semantic"].shape[:2]
@@ -154,6 +199,7 @@ def to_training_tensors(raw: dict, augment: QueryAugmentation | None) -> dict:
         delta_t=t(raw["delta_t"].reshape(b * k, 3).astype(np.float32)),
         near=t(raw["near"].reshape(b * k).astype(bool)),
         log_q=t(raw["log_q"].astype(np.float32)),
+        negative_pairs=negative_pairs(raw),
         panos_per_query=k,
     )
 
@@ -170,11 +216,16 @@ class OnlineBatches:
         self.seed = seed
         self.options = sampler_options(data, query_size, pano_size, train=True)
         self.augment = QueryAugmentation(augment)
+        if data.queries_per_home < 1 or batch_size % data.queries_per_home:
+            raise ValueError(f"data.queries_per_home {data.queries_per_home} must divide "
+                             f"train.batch_size {batch_size}")
 
     def home_seeds(self, step: int, attempt: int = 0) -> list:
+        """The batch's home seeds: batch_size / queries_per_home homes, each repeated."""
         rng = np.random.default_rng([self.seed, step, attempt])
-        return [int(self.data.train_seed_start + s)
-                for s in rng.integers(0, self.data.train_homes, self.batch_size)]
+        per = self.data.queries_per_home
+        homes = rng.integers(0, self.data.train_homes, self.batch_size // per)
+        return [int(self.data.train_seed_start + s) for s in homes for _ in range(per)]
 
     def raw(self, step: int) -> dict:
         """The binding's numpy arrays of batch `step`. A home the generator or renderers reject
@@ -225,26 +276,89 @@ class ValHome:
     grid_pano: torch.Tensor  # (G,1,H,W) class ids
 
 
+def _grid_panoramas(home, data: DataConfig, pano_size) -> tuple:
+    """A validation home's reference grid and its semantic panoramas (G,1,H,W) as float."""
+    grid = np.asarray(home.grid(data.val_grid_step_m, data.val_grid_height_m), np.float64)
+    panos = np.stack([home.render_semantic_panorama(p, pano_size[0], pano_size[1])
+                      for p in grid]) if len(grid) else np.zeros((0, *pano_size), np.uint8)
+    return grid, torch.from_numpy(panos[:, None].astype(np.float32))
+
+
+def testset_validation(data: DataConfig, query_size: int, pano_size=(128, 256)) -> list:
+    """Validation homes from a test set folder cut by `spvloc testset` from generated homes
+    (scripts/make_testset.sh): every row's crop, resized to the query size as the localizer
+    does, its pose (panorama position, corrected-roll angles) and the home's grid. Raises
+    ValueError naming the file and row for a malformed set."""
+    sp = import_binding()
+    root = data.val_testset
+    table = os.path.join(root, "testset.csv")
+    meta_path = os.path.join(root, "testset.json")
+    if not os.path.isfile(table) or not os.path.isfile(meta_path):
+        raise ValueError(f"data.val_testset {root!r}: no testset.csv and testset.json "
+                         "(make one with scripts/make_testset.sh)")
+    with open(meta_path) as f:
+        meta = json.load(f)
+    if meta.get("roll_axis") != "corrected":
+        raise ValueError(f"{meta_path}: roll_axis {meta.get('roll_axis')!r}, the trainer's "
+                         "targets use 'corrected'")
+    rows: dict = {}
+    with open(table, newline="") as f:
+        for n, row in enumerate(csv.DictReader(f), start=2):
+            name = os.path.basename(os.path.normpath(row.get("scene") or ""))
+            if not name.startswith("home_") or not name[5:].isdigit():
+                raise ValueError(f"{table}:{n}: scene {row.get('scene')!r} is not a generated "
+                                 "home folder home_<seed>")
+            seed = int(name[5:])
+            if data.train_seed_start <= seed < data.train_seed_start + data.train_homes:
+                raise ValueError(f"{table}:{n}: home {seed} is a training home (seeds "
+                                 f"[{data.train_seed_start}, "
+                                 f"{data.train_seed_start + data.train_homes}))")
+            rows.setdefault(seed, []).append((n, row))
+    homes = []
+    for home_seed, items in sorted(rows.items()):
+        home = sp.Home(home_seed)
+        grid, grid_pano = _grid_panoramas(home, data, pano_size)
+        if len(grid) == 0:
+            continue
+        images, fov, pos, logq = [], [], [], []
+        for n, row in items:
+            try:
+                image = torchvision.io.read_image(os.path.join(root, row["path"],
+                                                               "rgb_rawlight.png"),
+                                                  torchvision.io.ImageReadMode.RGB)
+                fov.append(np.radians(float(row["fov"])))
+                pos.append([float(row[c]) / 1000.0 for c in ("x", "y", "z")])
+                logq.append(sp.rotation_target(float(row["yaw"]), float(row["pitch"]),
+                                               float(row["roll"])))
+            except (KeyError, ValueError, RuntimeError) as e:
+                raise ValueError(f"{table}:{n}: {e}") from None
+            images.append(image.permute(1, 2, 0).numpy())
+        homes.append(ValHome(
+            seed=home_seed, query=normalise_query(query_to_tensor(np.stack(images), query_size)),
+            fov=torch.tensor(fov, dtype=torch.float32), position_m=np.asarray(pos, np.float64),
+            log_q=np.asarray(logq, np.float64), grid_m=grid, grid_pano=grid_pano))
+    return homes
+
+
 def validation_set(data: DataConfig, query_size: int, seed: int, pano_size=(128, 256)) -> list:
     """Fixed validation homes (seeds disjoint from training): a few queries each, and semantic
     panoramas on a per-home grid (step val_grid_step_m, absolute height val_grid_height_m, each
     rendered with its own room only). No augmentation (the reference's test loader has none)."""
+    if data.val_testset:
+        return testset_validation(data, query_size, pano_size)
     sp = import_binding()
     options = sampler_options(data, query_size, pano_size, train=False)
     homes = []
     for i in range(data.val_homes):
         home_seed = data.val_seed_start + i
         raw = sp.make_batch([home_seed] * data.val_queries_per_home, seed * 7919 + i, **options)
-        home = sp.Home(home_seed)
-        grid = np.asarray(home.grid(data.val_grid_step_m, data.val_grid_height_m), np.float64)
+        grid, grid_pano = _grid_panoramas(sp.Home(home_seed), data, pano_size)
         if len(grid) == 0:
             continue
-        panos = np.stack([home.render_semantic_panorama(p, pano_size[0], pano_size[1])
-                          for p in grid])
         homes.append(ValHome(
-            seed=home_seed, query=normalise_query(query_to_tensor(raw["query_rgb"])),
+            seed=home_seed,
+            query=normalise_query(query_to_tensor(raw["query_rgb"], query_size)),
             fov=torch.from_numpy(raw["fov_rad"].astype(np.float32)),
             position_m=raw["query_position"].astype(np.float64),
-            log_q=raw["log_q"].astype(np.float64), grid_m=grid,
-            grid_pano=torch.from_numpy(panos[:, None].astype(np.float32))))
+            log_q=raw["log_q"].astype(np.float64), grid_m=grid, grid_pano=grid_pano))
     return homes

@@ -17,7 +17,6 @@ from .anchors import box_iou, encode_boxes, generate_anchors
 
 FOCAL_ALPHA = 0.25
 FOCAL_GAMMA = 2.0
-PROB_CLAMP = 1e-4
 IOU_NEGATIVE = 0.4  # IoU below: negative
 IOU_POSITIVE = 0.5  # IoU at or above: positive
 SMOOTH_L1_BETA = 1.0 / 9.0
@@ -50,40 +49,51 @@ _BARE_WEIGHTS = ("sax", "sax_3", "sa_l2")
 _ADDED_WHEN_NONZERO = ("decode_layout", "decode_semantics")
 
 
+def _focal_elements(x: torch.Tensor, targets: torch.Tensor) -> torch.Tensor:
+    """alpha_t (1 - p_t)^gamma BCE per element of fp32 logits x; targets 1, 0 or -1 (ignored)."""
+    p = torch.sigmoid(x)
+    alpha = torch.where(targets == 1.0, FOCAL_ALPHA, 1.0 - FOCAL_ALPHA)
+    weight = alpha * torch.where(targets == 1.0, 1.0 - p, p) ** FOCAL_GAMMA
+    bce = -(targets * F.logsigmoid(x) + (1.0 - targets) * F.logsigmoid(-x))
+    return torch.where(targets != -1.0, weight * bce, torch.zeros_like(bce))
+
+
 def focal_loss(
-    cls_prob: torch.Tensor,
+    cls_logits: torch.Tensor,
     reg: torch.Tensor,
     anchors: torch.Tensor,
     annotations: torch.Tensor,
 ) -> Tuple[torch.Tensor, torch.Tensor]:
     """RetinaNet focal loss and box regression loss, each averaged over the batch.
 
-    cls_prob (P, N, C) sigmoid probabilities; reg (P, N, 4) raw deltas; anchors (N, 4);
-    annotations (P, M, 5) rows (x1, y1, x2, y2, label), label -1 marks padding.
+    cls_logits (P, N, C) class logits (before the sigmoid); reg (P, N, 4) raw deltas; anchors
+    (N, 4); annotations (P, M, 5) rows (x1, y1, x2, y2, label), label -1 marks padding.
     Classification: sum over anchors and classes of alpha_t (1 - p_t)^gamma BCE, divided by
     max(#positives, 1). Regression: smooth-L1 (beta 1/9) on the positives' encoded targets,
     averaged over elements; 0 for a sample without positives.
+
+    Computed from logits in fp32 (log p = logsigmoid(x)). The reference clamps the sigmoid's
+    output to [1e-4, 1 - 1e-4] instead, which passes no gradient beyond |logit| 9.2 (and,
+    under bf16 autocast, beyond 6.24, where the bf16 sigmoid is exactly 1): confidently wrong
+    anchors were never pushed down. Within that range the values are the reference's.
     """
     cls_losses, reg_losses = [], []
-    for j in range(cls_prob.shape[0]):
-        p = torch.clamp(cls_prob[j], PROB_CLAMP, 1.0 - PROB_CLAMP)
+    for j in range(cls_logits.shape[0]):
+        x = cls_logits[j].float()
         ann = annotations[j]
         ann = ann[ann[:, 4] != -1]
-        targets = torch.zeros_like(p)
-        positive = torch.zeros(p.shape[0], dtype=torch.bool, device=p.device)
+        targets = torch.zeros_like(x)
+        positive = torch.zeros(x.shape[0], dtype=torch.bool, device=x.device)
         if ann.shape[0] > 0:
             iou_max, iou_arg = box_iou(anchors, ann[:, :4]).max(dim=1)
             assigned = ann[iou_arg]
-            targets = torch.full_like(p, -1.0)
+            targets = torch.full_like(x, -1.0)
             targets[iou_max < IOU_NEGATIVE] = 0.0
             positive = iou_max >= IOU_POSITIVE
             targets[positive] = 0.0
             targets[positive, assigned[positive, 4].long()] = 1.0
-        alpha = torch.where(targets == 1.0, FOCAL_ALPHA, 1.0 - FOCAL_ALPHA)
-        weight = alpha * torch.where(targets == 1.0, 1.0 - p, p) ** FOCAL_GAMMA
-        bce = -(targets * torch.log(p) + (1.0 - targets) * torch.log(1.0 - p))
-        loss = torch.where(targets != -1.0, weight * bce, torch.zeros_like(bce))
-        num_pos = positive.sum().to(p.dtype)
+        loss = _focal_elements(x, targets)
+        num_pos = positive.sum().to(x.dtype)
         cls_losses.append(loss.sum() / torch.clamp(num_pos, min=1.0))
         if positive.any():
             t = encode_boxes(anchors[positive], assigned[positive, :4])
@@ -97,6 +107,43 @@ def focal_loss(
         else:
             reg_losses.append(reg.new_zeros(()))
     return torch.stack(cls_losses).mean(), torch.stack(reg_losses).mean()
+
+
+def negatives_loss(neg_cls_logits: torch.Tensor) -> torch.Tensor:
+    """Focal loss of extra (query, panorama of another room) pairs, mean over the pairs: every
+    anchor is negative, as for the reference's empty viewport (focal_loss of a (0,0,0,0) box
+    with label 0); the trainer's wrong-room negatives. 0 without pairs."""
+    x = neg_cls_logits.float()
+    if x.shape[0] == 0:
+        return x.sum()
+    return _focal_elements(x, torch.zeros_like(x)).sum(dim=(1, 2)).mean()
+
+
+def retrieval_scores(cls_logits: torch.Tensor) -> torch.Tensor:
+    """Per pair, the max over anchors of the class-1 logit (the retrieval score before the
+    sigmoid, which is monotonic): (P, N, 2) -> (P,)."""
+    return cls_logits[..., 1].float().amax(dim=1)
+
+
+def ranking_loss(scores: torch.Tensor, query_index: torch.Tensor, positive: torch.Tensor,
+                 num_queries: int, temperature: float = 1.0) -> torch.Tensor:
+    """InfoNCE over each query's panoramas, as the test ranks them: per query,
+    -log(sum over its positive pairs of exp(s / T) / sum over all its pairs of exp(s / T)),
+    mean over the queries with at least one positive (0 without any).
+
+    scores (P,) retrieval scores; query_index (P,) long, the query of each pair; positive (P,)
+    bool, the pairs whose panorama sees the query's viewport.
+    """
+    s = scores.float() / temperature
+    member = query_index[None, :] == torch.arange(num_queries, device=s.device)[:, None]
+    pos = member & positive[None, :]
+    has = pos.any(dim=1)
+    if not bool(has.any()):
+        return s.sum() * 0.0
+    logits = s[None, :].expand(num_queries, -1)
+    everything = logits.masked_fill(~member, float("-inf")).logsumexp(dim=1)
+    positives = logits.masked_fill(~pos, float("-inf")).logsumexp(dim=1)
+    return (everything - positives)[has].mean()
 
 
 def mask_loss(mask_logits: torch.Tensor, gt_mask: torch.Tensor) -> torch.Tensor:
@@ -151,7 +198,7 @@ def pose_losses(
 
 
 def spvloc_losses(
-    cls: torch.Tensor,
+    cls_logits: torch.Tensor,
     reg: torch.Tensor,
     mask_logits: torch.Tensor,
     delta_t: torch.Tensor,
@@ -169,17 +216,17 @@ def spvloc_losses(
 ) -> Dict[str, torch.Tensor]:
     """All loss terms of one batch of P (query, panorama) pairs, keyed as TERM_WEIGHTS.
 
-    gt_box (P, 4) pano pixels (x2 may exceed 256 across the seam), gt_label (P,) 1 for a
+    cls_logits (P, N, 2) class logits; gt_box (P, 4) pano pixels (x2 may exceed 256 across the seam), gt_label (P,) 1 for a
     non-empty viewport and 0 for the empty box; gt_mask (P, H, W); gt_delta_t (P, 3) metres;
     near (P,) bool; gt_log_q (P, 3) the query's absolute log-quaternion repeated per pair.
     layout (B, 9, S, S) with gt_normal (B, 3, S, S) and gt_semantic (B, S, S) adds the query
     decoder terms; layout None leaves them out. anchors default to the reference 8x18 grid.
     """
     if anchors is None:
-        anchors = generate_anchors().to(cls.device)
-    annotations = torch.cat([gt_box.to(cls.dtype), gt_label.to(cls.dtype)[:, None]], dim=1)
+        anchors = generate_anchors().to(cls_logits.device)
+    annotations = torch.cat([gt_box.float(), gt_label.float()[:, None]], dim=1)
     terms: Dict[str, torch.Tensor] = {}
-    cls_loss, reg_loss = focal_loss(cls, reg, anchors, annotations[:, None])
+    cls_loss, reg_loss = focal_loss(cls_logits, reg, anchors, annotations[:, None])
     terms["classification"], terms["regression"] = cls_loss, reg_loss
     terms["mask"] = mask_loss(mask_logits, gt_mask)
     terms["translation"], terms["rotation"] = pose_losses(
@@ -191,6 +238,20 @@ def spvloc_losses(
         terms["decode_layout"] = normals_loss(layout[:, :3], gt_normal)
         terms["decode_semantics"] = semantics_loss(layout[:, 3:], gt_semantic)
     return terms
+
+
+def extension_total(criterion: "MultiLossCriterion", terms: Mapping[str, torch.Tensor],
+                    negative_weight: float, ranking_weight: float) -> torch.Tensor:
+    """The trainer's terms beyond the reference, added to criterion(reference terms):
+    negative_weight * exp(-s_classification) * negatives (they are classification pairs, so
+    they share its learned weight) + ranking_weight * ranking. Missing terms add 0."""
+    total = criterion.sa_classification.new_zeros(())
+    if "negatives" in terms and negative_weight:
+        s = criterion.sa_classification.reshape(())
+        total = total + negative_weight * torch.exp(-s) * terms["negatives"]
+    if "ranking" in terms and ranking_weight:
+        total = total + ranking_weight * terms["ranking"]
+    return total
 
 
 class MultiLossCriterion(nn.Module):

@@ -402,9 +402,13 @@ class ClassificationModel(_HeadTrunk):
         self.num_classes = num_classes
         nn.init.constant_(self.output.bias, -math.log((1.0 - 0.01) / 0.01))
 
-    def forward(self, x):
-        out = torch.sigmoid(self.trunk(x)).permute(0, 2, 3, 1)
+    def logits(self, x):
+        """The class logits (P, 8*18*35, 2) before the sigmoid (what the training loss uses)."""
+        out = self.trunk(x).permute(0, 2, 3, 1)
         return out.reshape(out.shape[0], -1, self.num_classes)
+
+    def forward(self, x):
+        return torch.sigmoid(self.logits(x))
 
 
 class RegressionModel(_HeadTrunk):
@@ -531,14 +535,16 @@ class PerspectiveImageFromLayout(nn.Module):
 
     # -- training forward -----------------------------------------------------------------
 
-    def forward(self, query, pano, fov, pano_query_index=None):
+    def forward(self, query, pano, fov, pano_query_index=None, negative_pairs=None):
         """Everything the losses need, for B queries and P panoramas.
 
         query (B, 3, S, S); pano (P, 1, 128, 256); fov (B,) radians, per query;
         pano_query_index (P,) long, the query each pano is paired with (default: all query 0
         when B == 1, else pano i with query i). Returns a dict with layout (B, 9, S, S),
-        cls (P, N, 2), reg (P, N, 4), mask (P, 1, 128, 256), score (P,), delta_t (P, 3),
-        log_q (P, 3).
+        cls (P, N, 2), cls_logits (P, N, 2), reg (P, N, 4), mask (P, 1, 128, 256), score (P,),
+        delta_t (P, 3), log_q (P, 3). `negative_pairs` (query index (M,), pano index (M,))
+        adds neg_cls_logits (M, N, 2): the class logits of extra pairs of a query with a pano
+        of another room (the trainer's wrong-room negatives; no box, mask or pose for them).
         """
         e, f, _, _ = self.encode_query(query)
         if pano_query_index is None:
@@ -547,13 +553,23 @@ class PerspectiveImageFromLayout(nn.Module):
             if n != 1:
                 pano_query_index = torch.arange(pano.shape[0], device=pano.device)
         fov = torch.as_tensor(fov, dtype=query.dtype, device=query.device).reshape(-1)
-        corr = self.correlate(f[pano_query_index], self.encode_pano(pano))
-        cls, reg = self.heads(corr["r_star_up"])
+        pano_feat = self.encode_pano(pano)
+        corr = self.correlate(f[pano_query_index], pano_feat)
+        bbd = self.bounding_box_decoder
+        cls_logits = bbd.classification.logits(corr["r_star_up"])
+        cls, reg = torch.sigmoid(cls_logits), bbd.regression(corr["r_star_up"])
         fov_p = fov[pano_query_index] if fov.numel() > 1 else fov
         _, _, delta_t, log_q = self.pose(corr["r_star_up"], fov_p)
+        extra = {}
+        if negative_pairs is not None:
+            qi, pi = negative_pairs
+            neg = self.correlate(f[qi], pano_feat[pi])
+            extra["neg_cls_logits"] = bbd.classification.logits(neg["r_star_up"])
         return dict(
+            **extra,
             layout=self.layout(e),
             cls=cls,
+            cls_logits=cls_logits,
             reg=reg,
             mask=self.mask(corr["r_star"]),
             score=self.score(cls),

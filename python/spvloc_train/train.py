@@ -57,6 +57,12 @@ DEFAULTS = {
         # Where the network trains: "cpu", or "cuda" / "cuda:N" on a machine with a CUDA
         # build of torch. Data synthesis stays on the CPU (data.threads).
         "device": "cpu",
+        # Beyond the reference (docs/training.md): the focal loss of the wrong-room negatives
+        # (data.queries_per_home > 1), weighted like classification times this factor, and an
+        # InfoNCE ranking term over each query's panoramas with this weight and temperature.
+        "negative_weight": 0.0,
+        "ranking_weight": 0.0,
+        "ranking_temperature": 1.0,
     },
 }
 
@@ -90,7 +96,7 @@ def load_config(path: str) -> dict:
 
 def data_config(cfg: dict) -> data_mod.DataConfig:
     d = dict(cfg["data"])
-    for k in ("fov_deg", "capture_height_m", "pano_offsets_m"):
+    for k in ("fov_deg", "capture_height_m", "pano_offsets_m", "fov_focus_deg"):
         if k in d:
             d[k] = tuple(d[k])
     return data_mod.DataConfig(**d)
@@ -136,28 +142,58 @@ def image_format(x: torch.Tensor, channels_last: bool) -> torch.Tensor:
                         torch.contiguous_format)
 
 
-def forward_batch(model, b: dict, channels_last: bool = False, bf16: bool = False) -> dict:
-    """Runs the network on a training batch: B queries against K panoramas each. With `bf16`
-    it runs under bfloat16 autocast and returns the outputs as fp32, for the losses."""
+def forward_batch(model, b: dict, channels_last: bool = False, bf16: bool = False,
+                  negatives: bool = False) -> dict:
+    """Runs the network on a training batch: B queries against K panoramas each, and with
+    `negatives` also on the batch's wrong-room pairs. With `bf16` it runs under bfloat16
+    autocast and returns the outputs as fp32, for the losses."""
     n, k = b["query"].shape[0], b["panos_per_query"]
     device = b["query"].device
     index = torch.arange(n, device=device).repeat_interleave(k)
+    pairs = b.get("negative_pairs") if negatives else None
+    if pairs is not None:
+        pairs = tuple(p.to(device) for p in pairs)
     with torch.autocast(device.type, dtype=torch.bfloat16, enabled=bf16):
         out = model(image_format(b["query"], channels_last),
-                    image_format(b["pano"], channels_last), b["fov"], pano_query_index=index)
+                    image_format(b["pano"], channels_last), b["fov"], pano_query_index=index,
+                    negative_pairs=pairs)
     return {name: v.float() for name, v in out.items()} if bf16 else out
 
 
-def batch_losses(model, criterion, b: dict, out: dict, decoder_loss: bool) -> dict:
-    """The reference's loss terms (official-spvloc.md section 4) of one batch."""
+def batch_losses(model, criterion, b: dict, out: dict, decoder_loss: bool,
+                 ranking_temperature: float = 1.0) -> dict:
+    """The reference's loss terms (official-spvloc.md section 4) of one batch, plus
+    `negatives` and `ranking` when the forward ran on wrong-room pairs (forward_batch)."""
     k = b["panos_per_query"]
-    return losses_mod.spvloc_losses(
-        cls=out["cls"], reg=out["reg"], mask_logits=out["mask"], delta_t=out["delta_t"],
+    terms = losses_mod.spvloc_losses(
+        cls_logits=out["cls_logits"], reg=out["reg"], mask_logits=out["mask"],
+        delta_t=out["delta_t"],
         log_q=out["log_q"], layout=out["layout"] if decoder_loss else None,
         gt_box=b["box"], gt_label=b["box_label"], gt_mask=b["mask"], gt_delta_t=b["delta_t"],
         near=b["near"], gt_log_q=b["log_q"].repeat_interleave(k, 0),
         gt_normal=b["query_normal"], gt_semantic=b["query_semantic"],
         anchors=model.anchors if hasattr(model, "anchors") else None)
+    if "neg_cls_logits" in out:
+        qi, _ = b["negative_pairs"]
+        n = b["query"].shape[0]
+        device = out["cls_logits"].device
+        terms["negatives"] = losses_mod.negatives_loss(out["neg_cls_logits"])
+        scores = torch.cat([losses_mod.retrieval_scores(out["cls_logits"]),
+                            losses_mod.retrieval_scores(out["neg_cls_logits"])])
+        query = torch.cat([torch.arange(n, device=device).repeat_interleave(k), qi.to(device)])
+        positive = torch.cat([b["box_label"].to(device) == 1,
+                              torch.zeros(qi.shape[0], dtype=torch.bool, device=device)])
+        terms["ranking"] = losses_mod.ranking_loss(scores, query, positive, n,
+                                                   ranking_temperature)
+    return terms
+
+
+def total_loss(criterion, terms: dict, tc: dict) -> torch.Tensor:
+    """The reference's learned weighting of its terms plus the extension terms (train config
+    negative_weight, ranking_weight)."""
+    reference = {k: v for k, v in terms.items() if k in losses_mod.TERM_WEIGHTS}
+    return criterion(reference) + losses_mod.extension_total(
+        criterion, terms, float(tc["negative_weight"]), float(tc["ranking_weight"]))
 
 
 # --------------------------------------------------------------------------------------------
@@ -375,9 +411,12 @@ def train(cfg: dict, out: str, resume: bool = False, init: str | None = None) ->
         opt.load_state_dict(ck["optimizer"])
         sched.load_state_dict(ck["scheduler"])
         step, best = int(ck["step"]), ck.get("best")
-        # The schedule follows train.steps, which a resume may change (--steps).
+        # The schedule follows train.steps and train.lr, which a resume may change (--steps,
+        # --milestone-steps, --lr).
         sched.milestones = collections.Counter(milestones(cfg))
+        sched.base_lrs = [float(tc["lr"])] * len(opt.param_groups)
         for group, lr in zip(opt.param_groups, sched._get_closed_form_lr()):
+            group["initial_lr"] = float(tc["lr"])
             group["lr"] = lr
         log.line(f"resumed from {last} at step {step} (best {best})")
         changes = save_config(out, cfg)
@@ -401,6 +440,7 @@ def train(cfg: dict, out: str, resume: bool = False, init: str | None = None) ->
         save_checkpoint(last, model=model.state_dict(), optimizer=opt.state_dict(), scheduler=sched.state_dict(), step=step,
                         best=best, config=cfg)
 
+    negatives = float(tc["negative_weight"]) > 0 or float(tc["ranking_weight"]) > 0
     t_data = t_step = 0.0
     window = 0
     sums: dict = {}
@@ -410,9 +450,10 @@ def train(cfg: dict, out: str, resume: bool = False, init: str | None = None) ->
         _, b = next(stream)
         b = to_device(b, device)
         t1 = time.time()
-        out_b = forward_batch(model, b, channels_last, bool(tc["bf16"]))
-        terms = batch_losses(model, criterion, b, out_b, bool(tc["decoder_loss"]))
-        total = criterion(terms)
+        out_b = forward_batch(model, b, channels_last, bool(tc["bf16"]), negatives)
+        terms = batch_losses(model, criterion, b, out_b, bool(tc["decoder_loss"]),
+                             float(tc["ranking_temperature"]))
+        total = total_loss(criterion, terms, tc)
         opt.zero_grad(set_to_none=True)
         if torch.isfinite(total):
             total.backward()
@@ -472,6 +513,7 @@ def main(argv=None):
                     help="override train.steps (on --resume the LR milestones follow it)")
     ap.add_argument("--milestone-steps", type=int, nargs="+", metavar="S",
                     help="decay the lr at these steps (sets train.milestones to S / train.steps)")
+    ap.add_argument("--lr", type=float, help="override train.lr (the rate before any decay)")
     ap.add_argument("--threads", type=int, help="override train.threads (torch intra-op threads)")
     ap.add_argument("--device", help="override train.device (cpu, cuda, cuda:N)")
     ap.add_argument("--init", help="start a new run from this exported .safetensors (not with --resume)")
@@ -488,6 +530,10 @@ def main(argv=None):
             ap.error(f"--milestone-steps {ms}: need strictly increasing steps in [1, {steps}] "
                      "(train.steps)")
         cfg["train"]["milestones"] = [s / steps for s in ms]
+    if args.lr is not None:
+        if not args.lr > 0:
+            ap.error(f"--lr {args.lr}: must be positive")
+        cfg["train"]["lr"] = args.lr
     if args.threads is not None:
         cfg["train"]["threads"] = args.threads
     if args.device is not None:

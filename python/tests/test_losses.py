@@ -8,10 +8,14 @@ import torch
 from spvloc_train.losses import (
     LOSS_WEIGHT_NAMES,
     MultiLossCriterion,
+    extension_total,
     focal_loss,
     mask_loss,
+    negatives_loss,
     normals_loss,
     pose_losses,
+    ranking_loss,
+    retrieval_scores,
     semantics_loss,
     spvloc_losses,
 )
@@ -25,16 +29,15 @@ ANCHORS = torch.tensor([
     [0.0, 0.0, 10.0, 22.0],
     [50.0, 50.0, 60.0, 60.0],
 ])  # fmt: skip
-PROBS = torch.tensor([[0.2, 0.7], [0.1, 0.4], [0.3, 0.6], [0.9, 0.9], [0.0, 1e-5]])
+PROBS = torch.tensor([[0.2, 0.7], [0.1, 0.4], [0.3, 0.6], [0.9, 0.9], [1e-3, 1e-5]])
+LOGITS = torch.logit(PROBS.double()).float()  # the losses take logits
 
 
 def _neg(p):  # a negative target: alpha 0.75, weight p^2, BCE -log(1-p)
-    p = min(max(p, 1e-4), 1 - 1e-4)
     return 0.75 * p * p * -math.log(1 - p)
 
 
 def _pos(p):  # a positive target: alpha 0.25, weight (1-p)^2, BCE -log p
-    p = min(max(p, 1e-4), 1 - 1e-4)
     return 0.25 * (1 - p) ** 2 * -math.log(p)
 
 
@@ -49,7 +52,7 @@ def test_focal_and_regression_by_hand():
     reg[0, 1] = torch.tensor([0.0, -2.5, 0.1, math.log(0.5) / 0.2 + 0.05])
     reg[0, 3] = 100.0  # ignored anchor: no regression, no classification
     ann = torch.tensor([[[0.0, 0.0, 10.0, 10.0, 1.0]], [[0.0, 0.0, 0.0, 0.0, 0.0]]])
-    cls_loss, reg_loss = focal_loss(PROBS.expand(2, 5, 2), reg, ANCHORS, ann)
+    cls_loss, reg_loss = focal_loss(LOGITS.expand(2, 5, 2), reg, ANCHORS, ann)
 
     p = PROBS.tolist()
     sample0 = (_neg(p[0][0]) + _pos(p[0][1]) + _neg(p[1][0]) + _pos(p[1][1])
@@ -66,14 +69,64 @@ def test_focal_and_regression_by_hand():
 
 def test_padding_rows_and_gt_width_clamp():
     anchors = torch.tensor([[0.0, 0.0, 0.5, 10.0], [20.0, 20.0, 30.0, 30.0]])
-    probs = torch.tensor([[[0.5, 0.5], [0.5, 0.5]]])
+    logits = torch.zeros(1, 2, 2)  # p = 0.5
     reg = torch.zeros(1, 2, 4)
     ann = torch.tensor([[[0.0, 0.0, 0.5, 10.0, 1.0], [-1.0, -1.0, -1.0, -1.0, -1.0]]])
-    cls_loss, reg_loss = focal_loss(probs, reg, anchors, ann)
+    cls_loss, reg_loss = focal_loss(logits, reg, anchors, ann)
     assert cls_loss.item() == pytest.approx(_neg(0.5) + _pos(0.5) + 2 * _neg(0.5), rel=1e-5)
     # Width 0.5 is clamped to 1 in the log term only: dw = log(1 / 0.5) / 0.2; the centre offset
     # uses the raw width and is 0.
     assert reg_loss.item() == pytest.approx(_smooth(math.log(2) / 0.2) / 4, rel=1e-5)
+
+
+def test_confident_wrong_anchor_keeps_its_gradient():
+    # A negative anchor at logits 7 and 12: the reference's clamped sigmoid (and bf16, where
+    # sigmoid(x >= 6.24) is exactly 1) gave no gradient there; from logits it pushes down.
+    for value in (7.0, 12.0):
+        for dtype in (torch.float32, torch.bfloat16):
+            x = torch.full((1, 1, 2), value, dtype=dtype, requires_grad=True)
+            ann = torch.tensor([[[0.0, 0.0, 0.0, 0.0, 0.0]]])  # empty viewport: all negative
+            cls_loss, _ = focal_loss(x, torch.zeros(1, 1, 4), ANCHORS[:1], ann)
+            cls_loss.backward()
+            assert torch.isfinite(cls_loss) and cls_loss.item() > 0
+            assert (x.grad > 0.5).all(), (value, dtype, x.grad)
+            assert cls_loss.item() == pytest.approx(2 * 0.75 * value, rel=0.02)  # ~ -log(1-p)
+
+
+def test_negatives_loss_equals_focal_loss_of_an_empty_viewport():
+    torch.manual_seed(0)
+    x = 3 * torch.randn(3, 5, 2)
+    empty = torch.zeros(3, 1, 5)
+    ref, _ = focal_loss(x, torch.zeros(3, 5, 4), ANCHORS, empty)
+    assert negatives_loss(x).item() == pytest.approx(ref.item(), rel=1e-6)
+    assert negatives_loss(torch.zeros(0, 5, 2)).item() == 0.0
+
+
+def test_ranking_loss_by_hand():
+    x = torch.zeros(5, 4, 2)
+    x[:, :, 1] = torch.tensor([[1.0], [2.0], [0.5], [-1.0], [3.0]]) * torch.tensor([1, 0, 0, 0])
+    scores = retrieval_scores(x)  # max over anchors of the class-1 logit
+    assert scores.tolist() == [1.0, 2.0, 0.5, 0.0, 3.0]
+    query = torch.tensor([0, 0, 0, 1, 1])
+    positive = torch.tensor([True, False, True, False, False])  # query 1: no positive
+    loss = ranking_loss(scores, query, positive, 2, temperature=0.5)
+    e = [math.exp(v / 0.5) for v in (1.0, 2.0, 0.5)]
+    assert loss.item() == pytest.approx(-math.log((e[0] + e[2]) / sum(e)), rel=1e-6)
+    assert ranking_loss(scores, query, torch.zeros(5, dtype=torch.bool), 2).item() == 0.0
+    scores.requires_grad_(True)
+    ranking_loss(scores, query, positive, 2).backward()
+    assert scores.grad[1] > 0 and scores.grad[0] < 0 and scores.grad[3:].abs().sum() == 0
+
+
+def test_extension_terms_share_the_classification_weight():
+    crit = MultiLossCriterion()
+    with torch.no_grad():
+        crit.sa_classification.fill_(math.log(2.0))
+    terms = {"negatives": torch.tensor(0.4), "ranking": torch.tensor(1.5)}
+    total = extension_total(crit, terms, negative_weight=2.0, ranking_weight=0.5)
+    assert total.item() == pytest.approx(2.0 * 0.5 * 0.4 + 0.5 * 1.5, rel=1e-6)
+    assert extension_total(crit, terms, 0.0, 0.0).item() == 0.0
+    assert extension_total(crit, {}, 1.0, 1.0).item() == 0.0
 
 
 def test_mask_loss_by_hand():
@@ -159,10 +212,14 @@ def test_spvloc_losses_on_the_mini_model_backpropagate():
     q = torch.randn(2, 3, 128, 128)
     pano = torch.randint(0, 6, (4, 1, 128, 256)).float()
     index = torch.tensor([0, 0, 1, 1])
-    out = model(q, pano, torch.tensor([1.0, 1.4]), index)
+    out = model(q, pano, torch.tensor([1.0, 1.4]), index,
+                negative_pairs=(torch.tensor([1, 0]), torch.tensor([0, 3])))
+    assert out["neg_cls_logits"].shape == (2, 5040, 2)
+    torch.testing.assert_close(torch.sigmoid(out["cls_logits"]), out["cls"])
     gt_box = torch.tensor([[10.0, 20.0, 90.0, 100.0], [0, 0, 0, 0], [200, 30, 300, 90], [0, 0, 0, 0]])
     terms = spvloc_losses(
-        cls=out["cls"], reg=out["reg"], mask_logits=out["mask"], delta_t=out["delta_t"],
+        cls_logits=out["cls_logits"], reg=out["reg"], mask_logits=out["mask"],
+        delta_t=out["delta_t"],
         log_q=out["log_q"], layout=out["layout"], gt_box=gt_box,
         gt_label=torch.tensor([1, 0, 1, 0]), gt_mask=(torch.rand(4, 128, 256) > 0.5).float(),
         gt_delta_t=torch.randn(4, 3), near=torch.tensor([True, False, True, False]),

@@ -316,3 +316,17 @@ def test_quaternion_maps_roundtrip():
     torch.testing.assert_close(q_back, half_turns, atol=1e-6, rtol=0)
     pos, qq = decode_pose(torch.tensor([1.0, 2, 3]), torch.tensor([0.5, 0, -1]), torch.zeros(3))
     assert pos.tolist() == [1.5, 2, 2] and qq.tolist() == [1, 0, 0, 0]
+
+
+def test_negative_pairs_match_the_paired_forward():
+    # An extra (query, pano) pair gives the class logits of that pano paired with that query.
+    torch.manual_seed(0)
+    model = build_model("mini").eval()
+    q = torch.randn(2, 3, 128, 128)
+    pano = torch.randint(0, 6, (3, 1, 128, 256)).float()
+    with torch.no_grad():
+        out = model(q, pano, torch.tensor([1.0, 1.4]), torch.tensor([0, 0, 1]),
+                    negative_pairs=(torch.tensor([1, 0]), torch.tensor([0, 2])))
+        direct = model(q, pano, torch.tensor([1.0, 1.4]), torch.tensor([1, 0, 0]))
+    torch.testing.assert_close(out["neg_cls_logits"][0], direct["cls_logits"][0])
+    torch.testing.assert_close(out["neg_cls_logits"][1], direct["cls_logits"][2])

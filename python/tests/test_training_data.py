@@ -203,3 +203,69 @@ def test_home_renderers():
     assert normal.shape == (32, 64, 3)
     with pytest.raises(sp.Error, match="kind"):
         home.render_panorama(p, 32, 64, kind="colour")
+
+
+def test_rotation_target_matches_the_samples(batch):
+    # The test-set loader's pose targets come from the angles, as the samples' own do.
+    for ypr, log_q in zip(batch["ypr_deg"], batch["log_q"]):
+        np.testing.assert_allclose(sp.rotation_target(*ypr.tolist()), log_q, atol=1e-5)
+
+
+def test_supersampled_photo_keeps_the_sample_and_is_resized():
+    small = sp.make_batch(SEEDS[:3], 7, threads=2)
+    big = sp.make_batch(SEEDS[:3], 7, threads=2, photo_size=256)
+    assert big["query_rgb"].shape == (3, 256, 256, 3)
+    assert big["query_semantic"].shape == (3, 128, 128)
+    for k in ("query_position", "fov_rad", "query_semantic", "pano_semantic", "box"):
+        np.testing.assert_array_equal(big[k], small[k])  # the photo size draws nothing
+    q = data_mod.to_training_tensors(big, None)["query"]
+    assert q.shape == (3, 3, 128, 128)
+    # The resized photo shows the same picture as the direct 128² render, less aliased.
+    a = data_mod.query_to_tensor(big["query_rgb"], 128)
+    b = data_mod.query_to_tensor(small["query_rgb"])
+    assert float((a - b).abs().mean()) < 0.08
+    assert float(a[..., 1:, :].sub(a[..., :-1, :]).abs().mean()) < \
+        float(b[..., 1:, :].sub(b[..., :-1, :]).abs().mean())
+    with pytest.raises(sp.Error, match="photo_size"):
+        sp.make_batch(SEEDS[:1], 7, photo_size=-1)
+
+
+def test_fov_focus():
+    b = sp.make_batch(SEEDS, 3, fov_focus_prob=1.0, fov_focus_deg=[80.0, 100.0])
+    fov = np.degrees(b["fov_rad"])
+    assert np.all((fov >= 80 - 1e-4) & (fov <= 100 + 1e-4))
+    mixed = np.degrees(sp.make_batch(SEEDS * 4, 3, fov_focus_prob=0.5)["fov_rad"])
+    assert np.any((mixed < 75) | (mixed > 105)) and np.all((mixed >= 45) & (mixed <= 135))
+    for bad in (dict(fov_focus_prob=1.5), dict(fov_focus_prob=0.5, fov_focus_deg=[100.0, 80.0]),
+                dict(fov_focus_deg=[80.0])):
+        with pytest.raises(sp.Error, match="fov_focus"):
+            sp.make_batch(SEEDS[:1], 3, **bad)
+
+
+def test_negative_pairs_are_other_rooms_of_the_same_home():
+    seeds = [21, 21, 21, 22, 22, 22]
+    raw = sp.make_batch(seeds, 5, threads=2)
+    qi, pi = (t.numpy() for t in data_mod.negative_pairs(raw))
+    rooms = raw["pano_room"].reshape(-1)
+    expected = {(i, p) for i in range(6) for p in range(6 * K)
+                if p // K != i and seeds[p // K] == seeds[i] and rooms[p] >= 0
+                and rooms[p] != raw["query_room"][i]}
+    assert set(zip(qi.tolist(), pi.tolist())) == expected and len(qi) == len(expected)
+    assert len(expected) > 0
+    assert data_mod.negative_pairs(sp.make_batch(SEEDS, 5))[0].numel() == 0  # one query a home
+
+
+def test_queries_per_home_batches():
+    d = data_mod.DataConfig(queries_per_home=4)
+    seeds = data_mod.OnlineBatches(d, 128, 8, seed=1).home_seeds(0)
+    assert seeds[:4] == [seeds[0]] * 4 and seeds[4:] == [seeds[4]] * 4
+    with pytest.raises(ValueError, match="queries_per_home"):
+        data_mod.OnlineBatches(d, 128, 6, seed=1)
+
+
+def test_home_max_rooms_widens_the_homes():
+    default = [sp.Home(s).room_count for s in range(40, 52)]
+    wide = [sp.Home(s, max_rooms=20).room_count for s in range(40, 52)]
+    assert max(default) <= 12 and np.mean(wide) > np.mean(default) + 2
+    b = sp.make_batch([40, 41], 1, home_max_rooms=20)
+    assert b["query_rgb"].shape[0] == 2

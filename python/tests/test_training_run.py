@@ -23,7 +23,10 @@ except ImportError as e:  # pragma: no cover - CI builds the module
 def tiny_config(tmp_path, steps=4, **train):
     cfg = train_mod.load_config(os.path.join(os.path.dirname(__file__), "..", "configs",
                                              "mini.yaml"))
-    cfg["data"].update(val_homes=1, val_queries_per_home=2, val_grid_step_m=2.0)
+    # Direct-render validation (no test set on disk) and 2 queries of one home per batch, so
+    # that the wrong-room negatives and the ranking term run.
+    cfg["data"].update(val_homes=1, val_queries_per_home=2, val_grid_step_m=2.0, val_testset="",
+                       queries_per_home=2)
     cfg["train"].update(batch_size=2, steps=steps, log_every=1, val_every=steps, ckpt_every=2,
                         threads=1, **train)
     return cfg
@@ -89,6 +92,7 @@ def test_train_resume_export(tmp_path):
     assert ck["step"] == 3
     lines = [json.loads(l) for l in open(os.path.join(out, "metrics.jsonl"))]
     assert [l["step"] for l in lines if "total" in l] == [1, 2, 3]
+    assert all("ranking" in l and "negatives" in l for l in lines if "total" in l)
     log_text = open(os.path.join(out, "train.log")).read()
     assert "resumed from" in log_text
     assert "config.yaml updated: train.steps 2 -> 3" in log_text  # the file says what ran
@@ -122,6 +126,73 @@ def test_train_resume_export(tmp_path):
         if not export_mod.is_training_only(k):
             assert torch.equal(started[k], v), k
     assert "initialised from" in open(os.path.join(out_init, "train.log")).read()
+
+
+def test_negatives_and_ranking_train(tmp_path):
+    """With 2 homes x 2 queries, the forward runs on the wrong-room pairs and both extension
+    terms are finite and backpropagate into the classification head."""
+    torch.manual_seed(0)
+    d = data_mod.DataConfig(queries_per_home=2)
+    b = data_mod.OnlineBatches(d, 128, 4, seed=3, augment=False).batch(0)
+    qi, pi = b["negative_pairs"]
+    assert qi.numel() > 0
+    model = build_model("mini").train()
+    out = train_mod.forward_batch(model, b, negatives=True)
+    assert out["neg_cls_logits"].shape == (qi.numel(), 5040, 2)
+    terms = train_mod.batch_losses(model, model.gnn_loss, b, out, True)
+    assert {"negatives", "ranking"} <= set(terms)
+    tc = dict(train_mod.DEFAULTS["train"], negative_weight=1.0, ranking_weight=0.5)
+    total = train_mod.total_loss(model.gnn_loss, terms, tc)
+    reference = model.gnn_loss({k: v for k, v in terms.items() if k not in ("negatives",
+                                                                          "ranking")})
+    assert float(total) > float(reference)
+    total.backward()
+    assert model.bounding_box_decoder.classification.output.weight.grad.abs().sum() > 0
+    # Without the option the forward leaves the pairs out and the terms are absent.
+    out = train_mod.forward_batch(model, b)
+    assert "neg_cls_logits" not in out
+    assert "ranking" not in train_mod.batch_losses(model, model.gnn_loss, b, out, True)
+
+
+def test_validation_on_a_cut_test_set(tmp_path):
+    """data.val_testset: the crops of a set cut by scripts/make_testset.sh, resized to the query
+    size, with the pose of each row (panorama position, corrected-roll angles)."""
+    import subprocess
+
+    root = os.path.join(os.path.dirname(__file__), "..", "..")
+    spvloc = os.path.join(os.environ.get("SPVLOC_BUILD_DIR", os.path.join(root, "build")),
+                          "bin", "spvloc")
+    if not os.path.exists(spvloc):
+        pytest.skip(f"spvloc CLI not built ({spvloc}); set SPVLOC_BUILD_DIR")
+    data_dir = tmp_path / "val"
+    home = data_dir / "home_40000000"
+    subprocess.run([spvloc, "synth", "--seed", "40000000", "--furnished", "--out", str(home)],
+                   check=True, capture_output=True, timeout=300)
+    set_dir = data_dir / "testset_90_10_10"
+    subprocess.run([spvloc, "testset", str(home), "--out", str(set_dir), "--fov", "90",
+                    "--per-pano", "1", "--seed", "1"], check=True, capture_output=True,
+                   timeout=300)
+    rows = (set_dir / "testset.csv").read_text().splitlines()[1:]
+    d = data_mod.DataConfig(val_testset=str(set_dir))
+    homes = data_mod.validation_set(d, 128, seed=0)
+    assert len(homes) == 1 and homes[0].seed == 40000000
+    h = homes[0]
+    assert h.query.shape == (len(rows), 3, 128, 128)
+    assert torch.allclose(h.fov, torch.full((len(rows),), np.pi / 2))
+    first = rows[0].split(",")
+    np.testing.assert_allclose(h.position_m[0], [float(v) / 1000 for v in first[8:11]])
+    yaw, pitch, roll = (float(v) for v in first[3:6])
+    target = data_mod.import_binding().rotation_target(yaw, pitch, roll)
+    np.testing.assert_allclose(h.log_q[0], target, atol=1e-9)
+    assert len(h.grid_m) == h.grid_pano.shape[0] > 0
+    m = train_mod.validate(build_model("mini").eval(), homes)
+    assert m["val_queries"] == len(rows)
+    # A home of the training seeds, or a set without its metadata, is refused by name.
+    with pytest.raises(ValueError, match="training home"):
+        data_mod.validation_set(data_mod.DataConfig(val_testset=str(set_dir),
+                                                    train_homes=50_000_000), 128, seed=0)
+    with pytest.raises(ValueError, match="no testset.csv"):
+        data_mod.validation_set(data_mod.DataConfig(val_testset=str(tmp_path)), 128, seed=0)
 
 
 def test_validation_localizes_against_a_grid():

@@ -95,3 +95,47 @@ TEST_CASE("training batches do not depend on the thread count") {
     // Samples 0 and 2 share a home but not their random draws.
     CHECK(one.query_position_m[0] != one.query_position_m[6]);
 }
+
+TEST_CASE("training samples: supersampled photo, FoV focus, wider homes") {
+    const render::TrainingHome home(5);
+    render::TrainingSampleOptions o;
+    o.query_size = 32;
+    o.pano_height = 32;
+    o.pano_width = 64;
+    scene::SynthRng rng_a(3), rng_b(3);
+    const render::TrainingSample plain = render::make_training_sample(home, rng_a, o);
+    o.photo_size = 80;
+    const render::TrainingSample big = render::make_training_sample(home, rng_b, o);
+    CHECK(plain.rgb.width == 32);
+    CHECK(big.rgb.width == 80);
+    CHECK(big.rgb.height == 80);
+    CHECK(big.semantic == plain.semantic); // the photo size draws no random numbers
+    CHECK(big.pose.position_m() == plain.pose.position_m());
+    CHECK(big.semantic.size() == 32u * 32u);
+
+    o.photo_size = 0;
+    o.fov_focus_prob = 1.0;
+    o.fov_focus_min_deg = 85;
+    o.fov_focus_max_deg = 95;
+    scene::SynthRng rng(9);
+    for (int i = 0; i < 8; ++i) {
+        const double fov = rad_to_deg(render::make_training_sample(home, rng, o).fov_rad);
+        CHECK(fov >= 85.0 - 1e-9);
+        CHECK(fov <= 95.0 + 1e-9);
+    }
+    o.fov_focus_prob = 2.0;
+    CHECK_THROWS_AS((void)render::make_training_sample(home, rng, o), config_error);
+    o.fov_focus_prob = 0.5;
+    o.fov_focus_min_deg = 100;
+    CHECK_THROWS_AS((void)render::make_training_sample(home, rng, o), config_error);
+    o = {};
+    o.photo_size = -2;
+    CHECK_THROWS_AS((void)render::make_training_sample(home, rng, o), config_error);
+
+    int small = 0, wide = 0;
+    for (std::uint64_t s = 40; s < 50; ++s) {
+        small += int(render::TrainingHome(s).scene().rooms.size());
+        wide += int(render::TrainingHome(s, 20).scene().rooms.size());
+    }
+    CHECK(wide > small + 20);
+}

@@ -37,11 +37,19 @@ namespace spvloc::render {
 /// Settings of the sample synthesis; defaults are the reference's training settings with the
 /// mini model's query size.
 struct TrainingSampleOptions {
-    int query_size = 128;    ///< square query image edge, pixels
+    int query_size = 128; ///< square query image edge, pixels (semantics, normals, viewport)
+    /// Edge of the query photo as rendered (0: query_size). Larger values supersample it; the
+    /// trainer then resizes it to query_size with an antialiased filter, as test crops are.
+    int photo_size = 0;
     int pano_height = 128;   ///< reference panorama rows
     int pano_width = 256;    ///< reference panorama columns
     double fov_min_deg = 45; ///< full horizontal FoV, uniform in [min, max]
     double fov_max_deg = 135;
+    /// With this probability the FoV is drawn from [fov_focus_min_deg, fov_focus_max_deg]
+    /// instead (test sets and photos are mostly near 90°); 0 draws nothing extra.
+    double fov_focus_prob = 0;
+    double fov_focus_min_deg = 75;
+    double fov_focus_max_deg = 105;
     int pitch_range_deg = 10; ///< pitch = randint(−range, range): integers in [−range, range)
     int roll_range_deg = 10;  ///< roll likewise
     bool valid_yaw = true;    ///< the reference's FILTER_VALID_YAW rule; else yaw = randint(±180)
@@ -59,6 +67,7 @@ struct TrainingSampleOptions {
     bool filter = true;           ///< the reference's batch filter (FILTER_PANO_SAMPLES)
     int filter_attempts = 10;     ///< query re-draws before the last one is kept anyway
     PhotoOptions photo;           ///< photo quality knobs; seed and furnished are set per sample
+    int home_max_rooms = scene::SynthOptions{}.max_rooms; ///< generator's room count upper bound
 };
 
 /// One reference panorama of a sample.
@@ -81,7 +90,7 @@ struct TrainingSample {
     geometry::YawPitchRoll ypr; ///< the drawn angles (radians; integer degrees)
     geometry::Pose pose;        ///< world_from_camera, OpenCV axes
     Eigen::Vector3d log_q = Eigen::Vector3d::Zero(); ///< network rotation target
-    geometry::ImageU8 rgb;                           ///< query photo, query_size², RGB
+    geometry::ImageU8 rgb;                           ///< query photo, photo size², RGB
     std::vector<std::uint8_t> semantic;  ///< query semantics (query room only), row-major
     std::vector<Eigen::Vector3f> normal; ///< camera-frame normals [right, up, forward], 0 if none
     std::vector<TrainingReference> references; ///< near samples first, then far ones
@@ -92,9 +101,10 @@ class TrainingHome {
   public:
     /// Generates the furnished home of `seed` (furniture only shows in furnished photos) and
     /// builds its renderers. Throws what scene::generate_home and the renderers throw.
-    explicit TrainingHome(std::uint64_t seed)
+    /// `max_rooms` widens or narrows the generator's room count (its default: 10).
+    explicit TrainingHome(std::uint64_t seed, int max_rooms = scene::SynthOptions{}.max_rooms)
         : seed_(seed),
-          scene_(std::make_unique<scene::Scene>(scene::generate_home(seed, {true, 1, 10}))),
+          scene_(std::make_unique<scene::Scene>(scene::generate_home(seed, {true, 1, max_rooms}))),
           semantic_(std::make_unique<SceneRenderer>(*scene_)),
           photo_(std::make_unique<PhotoRenderer>(*scene_)), bounds_(scene::scene_bounds(*scene_)) {
         for (int r = 0; r < int(scene_->rooms.size()); ++r)
@@ -227,9 +237,18 @@ inline bool inside_height(const TrainingHome& home, double z) {
     if (o.query_size <= 0 || o.pano_height <= 0 || o.pano_width <= 0)
         throw config_error("training sample: query_size, pano_height and pano_width must be "
                            "positive");
+    if (o.photo_size < 0)
+        throw config_error("training sample: photo_size must be 0 (query_size) or positive");
     if (!(o.fov_min_deg > 0.0 && o.fov_max_deg < 180.0 && o.fov_min_deg <= o.fov_max_deg))
         throw config_error("training sample: FoV range [" + std::to_string(o.fov_min_deg) + ", " +
                            std::to_string(o.fov_max_deg) + "] deg must lie in (0, 180)");
+    if (!(o.fov_focus_prob >= 0.0 && o.fov_focus_prob <= 1.0) ||
+        (o.fov_focus_prob > 0.0 && !(o.fov_focus_min_deg > 0.0 && o.fov_focus_max_deg < 180.0 &&
+                                     o.fov_focus_min_deg <= o.fov_focus_max_deg)))
+        throw config_error("training sample: fov_focus_prob must lie in [0, 1] and the focus "
+                           "FoV range [" +
+                           std::to_string(o.fov_focus_min_deg) + ", " +
+                           std::to_string(o.fov_focus_max_deg) + "] deg in (0, 180)");
     TrainingSample s;
     s.home_seed = home.seed();
     const SceneRenderer& renderer = home.renderer();
@@ -248,7 +267,9 @@ inline bool inside_height(const TrainingHome& home, double z) {
                                            : double(randint_symmetric(rng, 180));
         s.ypr = {deg_to_rad(yaw_deg), deg_to_rad(double(randint_symmetric(rng, o.pitch_range_deg))),
                  deg_to_rad(double(randint_symmetric(rng, o.roll_range_deg)))};
-        s.fov_rad = deg_to_rad(rng.uniform(o.fov_min_deg, o.fov_max_deg));
+        const bool focus = o.fov_focus_prob > 0.0 && rng.chance(o.fov_focus_prob);
+        s.fov_rad = deg_to_rad(focus ? rng.uniform(o.fov_focus_min_deg, o.fov_focus_max_deg)
+                                     : rng.uniform(o.fov_min_deg, o.fov_max_deg));
         s.pose = geometry::query_pose(position, s.ypr, o.roll_axis);
         s.room = room;
         const auto camera =
@@ -269,7 +290,9 @@ inline bool inside_height(const TrainingHome& home, double z) {
     PhotoOptions photo = o.photo;
     photo.seed = std::uint64_t(rng.unit() * 0x1.0p53);
     photo.furnished = s.furnished;
-    s.rgb = home.photo().perspective(s.pose, camera, photo);
+    const int photo_size = o.photo_size > 0 ? o.photo_size : o.query_size;
+    s.rgb = home.photo().perspective(
+        s.pose, geometry::PinholeCamera::from_fov(s.fov_rad, photo_size, photo_size), photo);
 
     // Reference positions: near ones in a box around the query, same room; far ones anywhere.
     const Eigen::Vector3d q = s.pose.position_m();
@@ -329,8 +352,8 @@ inline bool inside_height(const TrainingHome& home, double z) {
 /// A batch in flat row-major arrays (what the Python binding hands to numpy). B queries,
 /// K = near + far references each, S = query size, H×W = panorama size.
 struct TrainingBatch {
-    int batch = 0, references = 0, query_size = 0, pano_height = 0, pano_width = 0;
-    std::vector<std::uint8_t> query_rgb;      ///< B×S×S×3
+    int batch = 0, references = 0, query_size = 0, photo_size = 0, pano_height = 0, pano_width = 0;
+    std::vector<std::uint8_t> query_rgb;      ///< B×P×P×3, P = photo_size
     std::vector<std::uint8_t> query_semantic; ///< B×S×S
     std::vector<float> query_normal;          ///< B×S×S×3, [right, up, forward]
     std::vector<float> fov_rad;               ///< B
@@ -365,7 +388,8 @@ struct TrainingBatch {
     std::vector<std::exception_ptr> errors(std::max(unique.size(), home_seeds.size()));
     parallel_for(0, std::int64_t(unique.size()), [&](std::int64_t i) {
         try {
-            homes[std::size_t(i)] = std::make_unique<TrainingHome>(unique[std::size_t(i)]);
+            homes[std::size_t(i)] =
+                std::make_unique<TrainingHome>(unique[std::size_t(i)], o.home_max_rooms);
         } catch (...) {
             errors[std::size_t(i)] = std::current_exception();
         }
@@ -398,6 +422,7 @@ struct TrainingBatch {
     t.batch = int(n);
     t.references = k;
     t.query_size = o.query_size;
+    t.photo_size = o.photo_size > 0 ? o.photo_size : o.query_size;
     t.pano_height = o.pano_height;
     t.pano_width = o.pano_width;
     for (const TrainingSample& s : samples) {
