@@ -189,8 +189,9 @@ def test_validation_on_a_cut_test_set(tmp_path):
     assert m["val_queries"] == len(rows)
     # A home of the training seeds, or a set without its metadata, is refused by name.
     with pytest.raises(ValueError, match="training home"):
-        data_mod.validation_set(data_mod.DataConfig(val_testset=str(set_dir),
-                                                    train_homes=50_000_000), 128, seed=0)
+        overlapping = data_mod.DataConfig(val_testset=str(set_dir), val_seed_start=0,
+                                          train_seed_start=39_000_000, train_homes=2_000_000)
+        data_mod.validation_set(overlapping, 128, seed=0)
     with pytest.raises(ValueError, match="no testset.csv"):
         data_mod.validation_set(data_mod.DataConfig(val_testset=str(tmp_path)), 128, seed=0)
 
