@@ -80,7 +80,11 @@ def _merge(base: dict, override: dict) -> dict:
 def load_config(path: str) -> dict:
     """Reads a training YAML and fills in the defaults; unknown keys raise ValueError."""
     with open(path) as f:
-        user = yaml.safe_load(f) or {}
+        return checked_config(yaml.safe_load(f) or {}, path)
+
+
+def checked_config(user: dict, path: str) -> dict:
+    """A config dict (from `path`) with the defaults filled in; unknown keys raise ValueError."""
     for k in user:
         if k not in DEFAULTS:
             raise ValueError(f"{path}: unknown key '{k}' (expected {sorted(DEFAULTS)})")
@@ -324,6 +328,14 @@ class Logger:
         sys.stderr.flush()
 
 
+def checkpoint_config(path: str) -> dict:
+    """The effective config stored in a trainer checkpoint, checked like a YAML config."""
+    stored = torch.load(path, map_location="cpu").get("config")
+    if not isinstance(stored, dict):
+        raise ValueError(f"{path}: no 'config' in the checkpoint")
+    return checked_config(stored, path)
+
+
 def save_checkpoint(path: str, **state):
     tmp = path + ".tmp"
     torch.save(state, tmp)
@@ -520,6 +532,9 @@ def main(argv=None):
     args = ap.parse_args(argv)
     if args.resume and os.path.exists(os.path.join(args.out, "config.yaml")):
         cfg = load_config(os.path.join(args.out, "config.yaml"))
+    elif args.resume and os.path.exists(os.path.join(args.out, "last.pt")):
+        # A committed checkpoint copied into a new run folder: it carries its run's config.
+        cfg = checkpoint_config(os.path.join(args.out, "last.pt"))
     else:
         cfg = load_config(args.config)
     if args.steps is not None:

@@ -3,6 +3,7 @@
 trainer runs, resumes and exports, and the export reloads to identical outputs."""
 import json
 import os
+import shutil
 
 import numpy as np
 import pytest
@@ -97,6 +98,22 @@ def test_train_resume_export(tmp_path):
     assert "resumed from" in log_text
     assert "config.yaml updated: train.steps 2 -> 3" in log_text  # the file says what ran
     assert train_mod.load_config(os.path.join(out, "config.yaml"))["train"]["steps"] == 3
+
+    # A checkpoint copied alone into a new folder resumes with the config it carries (the
+    # tiny one here, not the --config file's).
+    moved = tmp_path / "moved"
+    moved.mkdir()
+    shutil.copy(os.path.join(out, "last.pt"), moved / "last.pt")
+    config_path = os.path.join(os.path.dirname(__file__), "..", "configs", "mini.yaml")
+    train_mod.main(["--config", config_path, "--out", str(moved), "--resume", "--steps", "4",
+                    "--lr", "1e-3"])
+    ck = torch.load(moved / "last.pt", map_location="cpu")
+    assert ck["step"] == 4
+    # --lr on a resume restarts the schedule from the new rate: two decays by step 4.
+    group = ck["optimizer"]["param_groups"][0]
+    assert group["initial_lr"] == 1e-3 and group["lr"] == pytest.approx(2.5e-4)
+    resumed = train_mod.load_config(str(moved / "config.yaml"))
+    assert resumed["data"]["val_testset"] == "" and resumed["train"]["batch_size"] == 2
 
     # The best export reloads into a model with identical outputs.
     path = os.path.join(out, "best.safetensors")
