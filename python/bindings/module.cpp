@@ -13,6 +13,7 @@
 #include <spvloc/core/parallel.hpp>
 #include <spvloc/geometry/pinhole.hpp>
 #include <spvloc/geometry/query_rotation.hpp>
+#include <spvloc/localize/grid.hpp>
 #include <spvloc/render/training_sample.hpp>
 #include <spvloc/version.hpp>
 
@@ -147,26 +148,19 @@ PYBIND11_MODULE(spvloc_py, m) {
         .def(
             "grid",
             [](const render::TrainingHome& h, double step_m, double height_m) {
-                // A regular xy grid centred in the scene bounds, kept where a room floor is.
-                if (!(step_m > 0.0))
-                    throw config_error("grid: step " + std::to_string(step_m) +
-                                       " m must be positive");
-                const auto& b = h.bounds();
-                const int nx = int((b.max_m.x() - b.min_m.x()) / step_m) + 1;
-                const int ny = int((b.max_m.y() - b.min_m.y()) / step_m) + 1;
-                const double x0 = 0.5 * (b.min_m.x() + b.max_m.x() - (nx - 1) * step_m);
-                const double y0 = 0.5 * (b.min_m.y() + b.max_m.y() - (ny - 1) * step_m);
+                localize::GridOverrides o;
+                o.step_m = step_m;
+                o.height_m = height_m;
+                const localize::GridSpec spec =
+                    localize::apply_overrides(localize::reference_grid, o);
                 std::vector<std::vector<double>> out;
-                for (int j = 0; j < ny; ++j)
-                    for (int i = 0; i < nx; ++i) {
-                        const double x = x0 + i * step_m, y = y0 + j * step_m;
-                        if (scene::room_at(h.scene(), x, y) >= 0)
-                            out.push_back({x, y, height_m});
-                    }
+                for (const auto& g : localize::global_grid(h.scene(), spec))
+                    out.push_back({g.position_m.x(), g.position_m.y(), g.position_m.z()});
                 return out;
             },
             py::arg("step_m"), py::arg("height_m"),
-            "Reference positions: a step_m grid over the home at absolute height height_m.")
+            "Reference positions of the evaluation's global grid (localize::global_grid): a "
+            "step_m lattice over the home at absolute height height_m, on room floors.")
         .def(
             "render_panorama",
             [](const render::TrainingHome& h, const std::vector<double>& position, int height,
