@@ -176,8 +176,8 @@ def test_grid_positions_lie_in_rooms():
     for x, y, z in grid:
         assert home.room_at(x, y) >= 0 and z == pytest.approx(1.4)
     # The evaluation's global grid (localize::global_grid): the lattice starts 0.6 m past the
-    # minimum corner of the rooms, as the reference's np.arange does.
-    lo = np.asarray(home.bounds[0][:2])
+    # minimum corner of the rooms (rounded to millimetres), as the reference's np.arange does.
+    lo = np.round(np.asarray(home.bounds[0][:2]) * 1e3) / 1e3
     offsets = (np.asarray(grid)[:, :2] - lo - 0.6) / 1.0
     np.testing.assert_allclose(offsets, np.round(offsets), atol=1e-6)
 
