@@ -45,3 +45,27 @@ def test_bad_report_names_the_file(tmp_path):
         assert out.returncode != 0
         assert f"{name}: not a spvloc eval report" in out.stderr
     assert run().returncode != 0
+
+
+def test_by_size_weights_each_home_by_its_queries(tmp_path):
+    def scene(rooms, queries, refs, r1, r3):
+        return {"scene": f"home_{rooms}", "queries": queries, "references": refs, "rooms": rooms,
+                "recall_1m": r1, "top3_recall_1m": r3}
+
+    a = dict(report(0.5), scenes=[scene(2, 10, 20, 0.5, 0.8), scene(3, 30, 40, 0.9, 1.0),
+                                  scene(12, 20, 120, 0.25, 0.5)])
+    b = dict(report(0.5), scenes=[scene(2, 10, 20, 1.0, 1.0), scene(3, 30, 40, 0.0, 0.5),
+                                  scene(12, 20, 120, 0.5, 0.5)])
+    (tmp_path / "a.json").write_text(json.dumps(a))
+    (tmp_path / "b.json").write_text(json.dumps(b))
+    out = run("--by-size", tmp_path / "a.json", tmp_path / "b.json")
+    assert out.returncode == 0, out.stderr
+    lines = out.stdout.splitlines()
+    assert lines[0] == "| rooms | homes | queries | refs/home | a R@1m | a top-3 | b R@1m | b top-3 |"
+    # 1-3 rooms: (10 x 0.5 + 30 x 0.9) / 40 = 80 %, top-3 (8 + 30) / 40 = 95 %.
+    assert lines[2] == "| 1-3 | 2 | 40 | 30.0 | 80.0 | 95.0 | 25.0 | 62.5 |"
+    assert lines[3] == "| 4-6 | 0 | 0 | 0.0 | - | - | - | - |"
+    assert lines[5] == "| 10+ | 1 | 20 | 120.0 | 25.0 | 50.0 | 50.0 | 50.0 |"
+    (tmp_path / "old.json").write_text(json.dumps(report(0.5)))  # no "scenes"
+    out = run("--by-size", tmp_path / "old.json")
+    assert out.returncode != 0 and "old.json: not a spvloc eval report" in out.stderr

@@ -165,6 +165,19 @@ TEST_CASE("evaluation: hand-made estimates give the exact table") {
     CHECK(report.rooms.same_room == 0.0);
     CHECK(report.rooms.same_room_top3 == 0.0);
     CHECK(report.references_per_scene == doctest::Approx(1.0));
+    // Per scene: A holds q0 (5 cm), q2 (60 cm) and q4 (none); B holds q1 (30 cm) and q3 (3 m,
+    // its second estimate 40 cm). Each has one reference, in room 0 (A) and room 2 (B).
+    REQUIRE(report.scenes.size() == 2);
+    CHECK(report.scenes[0].scene == "sceneA");
+    CHECK(report.scenes[0].queries == 3);
+    CHECK(report.scenes[0].references == 1);
+    CHECK(report.scenes[0].rooms == 1);
+    CHECK(report.scenes[0].recall_1m == doctest::Approx(2.0 / 3.0));
+    CHECK(report.scenes[0].top3_recall_1m == doctest::Approx(2.0 / 3.0));
+    CHECK(report.scenes[1].scene == "sceneB");
+    CHECK(report.scenes[1].queries == 2);
+    CHECK(report.scenes[1].recall_1m == doctest::Approx(0.5));
+    CHECK(report.scenes[1].top3_recall_1m == doctest::Approx(1.0));
     CHECK(report.queries_per_s > 0.0);
     CHECK(report.prepare_s_per_scene >= 0.0);
 
@@ -175,7 +188,15 @@ TEST_CASE("evaluation: hand-made estimates give the exact table") {
             keys.insert(k);
         CHECK(keys == std::set<std::string>{"n", "6d", "2d", "rooms", "chance_recall_1m",
                                             "references_per_scene", "queries_per_s",
-                                            "prepare_s_per_scene"});
+                                            "prepare_s_per_scene", "scenes"});
+        REQUIRE(j["scenes"].size() == 2);
+        std::set<std::string> scene_keys;
+        for (const auto& [k, v] : j["scenes"][1].items())
+            scene_keys.insert(k);
+        CHECK(scene_keys == std::set<std::string>{"scene", "queries", "references", "rooms",
+                                                  "recall_1m", "top3_recall_1m"});
+        CHECK(j["scenes"][1]["scene"] == "sceneB");
+        CHECK(j["scenes"][1]["top3_recall_1m"].get<double>() == doctest::Approx(1.0));
         std::set<std::string> room_keys;
         for (const auto& [k, v] : j["rooms"].items())
             room_keys.insert(k);

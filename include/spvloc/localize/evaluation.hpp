@@ -17,6 +17,7 @@
 #include <filesystem>
 #include <functional>
 #include <map>
+#include <set>
 #include <span>
 #include <string>
 #include <vector>
@@ -76,6 +77,17 @@ struct RoomSplit {
     double same_room_top3 = 0.0;
 };
 
+/// One scene of a test set: its size and its top-1 and top-3 recall within 1 m (6-D), so that
+/// recall can be read by home size.
+struct SceneResult {
+    std::string scene;           ///< the scene folder's name
+    std::size_t queries = 0;     ///< queries of the scene
+    std::size_t references = 0;  ///< reference positions of the scene
+    std::size_t rooms = 0;       ///< rooms holding at least one reference position
+    double recall_1m = 0.0;      ///< top-1 within 1 m, fraction of the scene's queries
+    double top3_recall_1m = 0.0; ///< one of the first 3 within 1 m
+};
+
 /// Result of evaluating a test set.
 struct EvaluationReport {
     std::size_t query_count = 0;
@@ -89,6 +101,7 @@ struct EvaluationReport {
     double references_per_scene = 0.0; ///< mean number of reference positions of a scene
     double queries_per_s = 0.0;        ///< queries / total time inside localize()
     double prepare_s_per_scene = 0.0;  ///< total time inside prepare() / scenes
+    std::vector<SceneResult> scenes;   ///< per scene, in order of first appearance
 };
 
 /// Runtime options of evaluate_test_set.
@@ -182,6 +195,7 @@ template <EvaluationBackend Backend>
     scene::SynthRng rng(options.chance_seed);
     double prepare_s = 0.0, localize_s = 0.0;
     std::size_t done = 0, reference_count = 0;
+    std::vector<SceneResult> scenes;
     for (const std::filesystem::path& scene : scene_order) {
         const auto t0 = clock::now();
         const std::vector<Eigen::Vector3d> references = backend.prepare(scene);
@@ -189,6 +203,12 @@ template <EvaluationBackend Backend>
         if (references.empty())
             throw config_error(scene.string() + ": the scene has no reference positions");
         reference_count += references.size();
+        std::set<int> reference_rooms;
+        for (const Eigen::Vector3d& p : references)
+            if (const int room = int(backend.room_at(p.x(), p.y())); room >= 0)
+                reference_rooms.insert(room);
+        scenes.push_back({scene.filename().string(), by_scene[scene].size(), references.size(),
+                          reference_rooms.size()});
         for (std::size_t i : by_scene[scene]) {
             const TestQuery& q = set.queries[i];
             const std::filesystem::path image_path = set.image_path(i);
@@ -213,6 +233,18 @@ template <EvaluationBackend Backend>
     }
     EvaluationReport report = score_estimates(estimates, truth, chance);
     report.rooms = score_rooms(estimates, truth, rooms);
+    for (std::size_t s = 0; s < scene_order.size(); ++s) {
+        std::vector<std::vector<geometry::Pose>> scene_estimates;
+        std::vector<geometry::Pose> scene_truth;
+        for (std::size_t i : by_scene[scene_order[s]]) {
+            scene_estimates.push_back(estimates[i]);
+            scene_truth.push_back(truth[i]);
+        }
+        const geometry::MetricsTable m = geometry::evaluate_poses(scene_estimates, scene_truth);
+        scenes[s].recall_1m = m.pose_6d.recall_1m;
+        scenes[s].top3_recall_1m = m.top3_6d.recall_1m;
+    }
+    report.scenes = std::move(scenes);
     report.scene_count = scene_order.size();
     report.references_per_scene = double(reference_count) / double(scene_order.size());
     report.queries_per_s = localize_s > 0.0 ? double(n) / localize_s : 0.0;
@@ -221,10 +253,11 @@ template <EvaluationBackend Backend>
 }
 
 /// The `--json` object of `spvloc eval`: {"n", "6d", "2d", "rooms", "chance_recall_1m",
-/// "references_per_scene", "queries_per_s", "prepare_s_per_scene"}; "6d" and "2d" hold
+/// "references_per_scene", "queries_per_s", "prepare_s_per_scene", "scenes"}; "6d" and "2d" hold
 /// recall_10cm, recall_25cm, recall_50cm, recall_1m, recall_1m_30deg, top3_recall_1m
 /// (fractions), median_terr_cm and median_rerr_deg (null when no query is within 1 m);
-/// "rooms" holds the RoomSplit's fractions under their member names.
+/// "rooms" holds the RoomSplit's fractions under their member names; "scenes" is a list of
+/// {"scene", "queries", "references", "rooms", "recall_1m", "top3_recall_1m"} (SceneResult).
 [[nodiscard]] inline nlohmann::ordered_json report_json(const EvaluationReport& r) {
     const auto number = [](double v) {
         return std::isfinite(v) ? nlohmann::ordered_json(v) : nlohmann::ordered_json(nullptr);
@@ -254,6 +287,14 @@ template <EvaluationBackend Backend>
     j["references_per_scene"] = r.references_per_scene;
     j["queries_per_s"] = r.queries_per_s;
     j["prepare_s_per_scene"] = r.prepare_s_per_scene;
+    j["scenes"] = nlohmann::ordered_json::array();
+    for (const SceneResult& sc : r.scenes)
+        j["scenes"].push_back({{"scene", sc.scene},
+                               {"queries", sc.queries},
+                               {"references", sc.references},
+                               {"rooms", sc.rooms},
+                               {"recall_1m", sc.recall_1m},
+                               {"top3_recall_1m", sc.top3_recall_1m}});
     return j;
 }
 
