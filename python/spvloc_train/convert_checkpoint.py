@@ -3,20 +3,24 @@
 /usr/bin/python3 -m spvloc_train.convert_checkpoint CKPT OUT.safetensors [--dtype f32|f16|bf16]
 
 The checkpoint is a torch zip holding "state_dict" (reference key names, no prefix) and
-"hyper_parameters" -> "config", a pickled yacs CfgNode. yacs is not needed: while unpickling,
-a stand-in `yacs.config.CfgNode` (a dict subclass) is placed in sys.modules when the real module
-is missing (official header, correction 4), and the file is loaded with map_location="cpu".
-Should other pickled classes be unimportable, the zip's records are read directly and those
-classes replaced by dict stand-ins. Training-only entries (gnn_loss.*, num_batches_tracked) are dropped. The architecture is
-recognised from the tensor names and shapes, cross-checked against the pickled config, and
-written to the metadata together with provenance (source file, epoch, step, config JSON).
+"hyper_parameters" -> "config", a pickled yacs CfgNode (official header, correction 4).
+
+A checkpoint is a pickle from the internet, and unpickling can run any code it names. So it is
+never given to torch.load or to a plain Unpickler: the zip's data.pkl is read by an unpickler
+whose globals come from an allow-list only (tensor and parameter rebuilds, storage types as
+dtype markers, OrderedDict, set and frozenset, dict stand-ins for yacs' CfgNode and Lightning's
+AttributeDict); any other global is refused with its name, before anything is called. Storages
+are read from the zip records. Training-only entries (gnn_loss.*, num_batches_tracked) are
+dropped. The architecture is recognised from the tensor names and shapes, cross-checked against
+the pickled config, and written to the metadata together with provenance (source file, epoch,
+step, config JSON).
 """
 
 from __future__ import annotations
 
+import _compat_pickle
 import argparse
-import contextlib
-import importlib
+import collections
 import io
 import json
 import os
@@ -45,58 +49,8 @@ class CfgNode(dict):
         return self[name]
 
 
-@contextlib.contextmanager
-def yacs_available():
-    """Makes `yacs.config.CfgNode` importable for unpickling; restores sys.modules afterwards."""
-    try:
-        importlib.import_module("yacs.config")
-        yield
-        return
-    except ImportError:
-        pass
-    saved = {k: sys.modules.get(k) for k in ("yacs", "yacs.config")}
-    yacs = types.ModuleType("yacs")
-    config = types.ModuleType("yacs.config")
-    config.CfgNode = CfgNode
-    yacs.config = config
-    sys.modules["yacs"], sys.modules["yacs.config"] = yacs, config
-    try:
-        yield
-    finally:
-        for k, v in saved.items():
-            if v is None:
-                sys.modules.pop(k, None)
-            else:
-                sys.modules[k] = v
-
-
-class _StubUnpickler(pickle.Unpickler):
-    """Unpickles a torch zip's data.pkl: storages from the zip records, unknown classes stubbed."""
-
-    def __init__(self, data, archive: zipfile.ZipFile, prefix: str, stubbed: list):
-        super().__init__(data)
-        self.archive, self.prefix, self.stubbed = archive, prefix, stubbed
-        self.storages: Dict[str, torch.Tensor] = {}
-
-    def find_class(self, module, name):
-        if (module, name) == ("torch._utils", "_rebuild_tensor_v2"):
-            return _rebuild_tensor
-        try:
-            return super().find_class(module, name)
-        except (ImportError, AttributeError):
-            self.stubbed.append(f"{module}.{name}")
-            return type(name, (CfgNode,), {"__module__": module})
-
-    def persistent_load(self, saved_id):
-        kind, storage_type, key, _location, numel = saved_id
-        if kind != "storage":
-            raise pickle.UnpicklingError(f"unsupported persistent id {kind!r}")
-        if key not in self.storages:
-            dtype = storage_type.dtype
-            raw = bytearray(self.archive.read(f"{self.prefix}/data/{key}"))
-            flat = torch.frombuffer(raw, dtype=dtype) if raw else torch.empty(0, dtype=dtype)
-            self.storages[key] = flat[:numel]
-        return self.storages[key]
+class AttributeDict(CfgNode):
+    """Stand-in for Lightning's AttributeDict (the pickled hparams container): a plain dict."""
 
 
 def _rebuild_tensor(storage, offset, size, stride, requires_grad=False, *_):
@@ -106,33 +60,95 @@ def _rebuild_tensor(storage, offset, size, stride, requires_grad=False, *_):
     return t
 
 
-def read_torch_zip(path: str) -> Tuple[object, list]:
-    """Loads a torch.save zip without importing the pickled classes' modules.
+def _rebuild_parameter(data, requires_grad, *_):
+    """torch._utils._rebuild_parameter (backward hooks, if any, are dropped)."""
+    return torch.nn.Parameter(data, requires_grad)
 
-    Returns (object, names of the classes replaced by dict stand-ins). Storages are read from
-    the zip records (little-endian, CPU).
-    """
-    with zipfile.ZipFile(path) as archive:
-        pkl = [n for n in archive.namelist() if n.endswith("/data.pkl")]
-        if len(pkl) != 1:
-            raise ValueError(f"{path}: not a torch zip checkpoint (no single data.pkl)")
-        prefix = pkl[0][: -len("/data.pkl")]
-        stubbed: list = []
-        obj = _StubUnpickler(io.BytesIO(archive.read(pkl[0])), archive, prefix, stubbed).load()
-    return obj, sorted(set(stubbed))
+
+#: torch.<Name>Storage -> dtype. A storage type only tells the dtype of a zip record.
+_STORAGE_DTYPES = {
+    "FloatStorage": torch.float32, "DoubleStorage": torch.float64, "HalfStorage": torch.float16,
+    "BFloat16Storage": torch.bfloat16, "LongStorage": torch.int64, "IntStorage": torch.int32,
+    "ShortStorage": torch.int16, "CharStorage": torch.int8, "ByteStorage": torch.uint8,
+    "BoolStorage": torch.bool,
+}  # fmt: skip
+
+#: (module, name) -> what the unpickler hands out for it; every other global is refused.
+ALLOWED_GLOBALS = {
+    ("torch._utils", "_rebuild_tensor_v2"): _rebuild_tensor,
+    ("torch._utils", "_rebuild_parameter"): _rebuild_parameter,
+    ("collections", "OrderedDict"): collections.OrderedDict,
+    ("builtins", "set"): set,
+    ("builtins", "frozenset"): frozenset,
+    ("yacs.config", "CfgNode"): CfgNode,
+    ("pytorch_lightning.utilities.parsing", "AttributeDict"): AttributeDict,
+    ("lightning_fabric.utilities.data", "AttributeDict"): AttributeDict,
+    ("lightning.fabric.utilities.data", "AttributeDict"): AttributeDict,
+    **{("torch", name): types.SimpleNamespace(dtype=dtype)
+       for name, dtype in _STORAGE_DTYPES.items()},
+}
+
+
+class _RestrictedUnpickler(pickle.Unpickler):
+    """Unpickles a torch zip's data.pkl: globals from ALLOWED_GLOBALS only, storages from the zip
+    records."""
+
+    def __init__(self, data, archive: zipfile.ZipFile, prefix: str, source: str):
+        super().__init__(data)
+        self.archive, self.prefix, self.source = archive, prefix, source
+        self.storages: Dict[str, torch.Tensor] = {}
+
+    def find_class(self, module, name):
+        # Protocol-2 pickles (torch.save's) spell some modules the Python 2 way (__builtin__).
+        module, name = _compat_pickle.NAME_MAPPING.get((module, name), (module, name))
+        module = _compat_pickle.IMPORT_MAPPING.get(module, module)
+        found = ALLOWED_GLOBALS.get((module, name))
+        if found is None:
+            raise pickle.UnpicklingError(
+                f"{self.source}: refusing the pickled global {module}.{name}: a checkpoint may "
+                "only name tensor rebuilds, storages, OrderedDict, set, frozenset, CfgNode and "
+                "AttributeDict (anything else could run code)")
+        return found
+
+    def persistent_load(self, saved_id):
+        if not (isinstance(saved_id, tuple) and len(saved_id) == 5 and saved_id[0] == "storage"):
+            raise pickle.UnpicklingError(f"{self.source}: unsupported persistent id {saved_id!r}")
+        _, storage_type, key, _location, numel = saved_id
+        dtype = getattr(storage_type, "dtype", None)
+        if not isinstance(dtype, torch.dtype) or not isinstance(key, str) or \
+                not isinstance(numel, int):
+            raise pickle.UnpicklingError(f"{self.source}: malformed storage record {saved_id!r}")
+        if key not in self.storages:
+            raw = bytearray(self.archive.read(f"{self.prefix}/data/{key}"))
+            flat = torch.frombuffer(raw, dtype=dtype) if raw else torch.empty(0, dtype=dtype)
+            if numel > flat.numel():
+                raise pickle.UnpicklingError(f"{self.source}: storage {key} holds "
+                                             f"{flat.numel()} elements, the pickle says {numel}")
+            self.storages[key] = flat[:numel]
+        return self.storages[key]
+
+
+def read_torch_zip(path: str) -> object:
+    """Loads a torch.save zip with the restricted unpickler (nothing it names is imported or
+    run unless it is on ALLOWED_GLOBALS). Storages are read from the zip records (little-endian,
+    CPU). Raises ValueError naming the file and the refused global or the defect."""
+    try:
+        with zipfile.ZipFile(path) as archive:
+            pkl = [n for n in archive.namelist() if n.endswith("/data.pkl")]
+            if len(pkl) != 1:
+                raise ValueError(f"{path}: not a torch zip checkpoint (no single data.pkl)")
+            prefix = pkl[0][: -len("/data.pkl")]
+            return _RestrictedUnpickler(io.BytesIO(archive.read(pkl[0])), archive, prefix,
+                                        path).load()
+    except zipfile.BadZipFile:
+        raise ValueError(f"{path}: not a torch zip checkpoint") from None
+    except (pickle.UnpicklingError, KeyError, EOFError, TypeError, RuntimeError) as e:
+        raise ValueError(f"{path}: cannot unpickle the checkpoint ({e})") from None
 
 
 def load_checkpoint(path: str) -> dict:
-    """A Lightning checkpoint on the CPU: torch.load with yacs available or stubbed, and, when
-    other pickled classes cannot be imported, the zip records read directly with stand-ins."""
-    try:
-        with yacs_available():
-            ckpt = torch.load(path, map_location="cpu")
-    except (AttributeError, ModuleNotFoundError):
-        try:
-            ckpt, _ = read_torch_zip(path)
-        except (zipfile.BadZipFile, pickle.UnpicklingError, KeyError) as e:
-            raise ValueError(f"{path}: cannot unpickle the checkpoint ({e})") from None
+    """A Lightning checkpoint on the CPU, read with the restricted unpickler (read_torch_zip)."""
+    ckpt = read_torch_zip(path)
     if not isinstance(ckpt, dict) or not isinstance(ckpt.get("state_dict"), dict):
         raise ValueError(f"{path}: not a Lightning checkpoint (no 'state_dict' dictionary)")
     return ckpt

@@ -163,32 +163,81 @@ def test_convert_rejects_other_pano_size(tmp_path):
         convert(ckpt, str(tmp_path / "x.safetensors"))
 
 
-def test_unimportable_classes_fall_back_to_the_zip_records(tmp_path):
-    """A pickled object of a module this interpreter lacks (say, an old Lightning AttributeDict)."""
-    mod = types.ModuleType("lightning_stand_in")
+def _module_class(module: str, name: str, base=dict, reduce=None):
+    """A class pickled under `module.name`, registered in sys.modules for torch.save; `reduce`
+    makes its instances pickle as a call (what a malicious checkpoint does)."""
+    mod = types.ModuleType(module)
+    attrs = {"__module__": module, "__qualname__": name}
+    if reduce is not None:
+        attrs["__reduce__"] = lambda self: reduce
+    cls = type(name, (base,), attrs)
+    setattr(mod, name, cls)
+    return mod, cls
 
-    class AttributeDict(dict):
-        pass
 
-    AttributeDict.__module__ = "lightning_stand_in"
-    AttributeDict.__qualname__ = "AttributeDict"
-    mod.AttributeDict = AttributeDict
-    sys.modules["lightning_stand_in"] = mod
+def _save_with_module(path, state, module, extra):
+    """Saves a checkpoint with `extra` entries whose classes live in the module extra[0], which
+    (and whose parent packages) this interpreter does not have."""
+    parts = module.split(".")
+    names = [".".join(parts[:i]) for i in range(1, len(parts) + 1)]
+    saved = {n: sys.modules.get(n) for n in names}
+    for n in names[:-1]:
+        sys.modules[n] = types.ModuleType(n)
+    sys.modules[module] = extra[0]
     try:
-        blob = AttributeDict(lr=1e-3)
-        ckpt = str(tmp_path / "odd.ckpt")
-        state = _randomised("mini").state_dict()
-        _write_fake_checkpoint(ckpt, state, backbone=None, extra={"callbacks": blob})
+        _write_fake_checkpoint(path, state, backbone=None, extra=extra[1])
     finally:
-        del sys.modules["lightning_stand_in"]
-    obj, stubbed = read_torch_zip(ckpt)
-    assert stubbed == ["lightning_stand_in.AttributeDict", "yacs.config.CfgNode"]
-    assert obj["callbacks"] == {"lr": 1e-3}
+        for n, m in saved.items():
+            if m is None:
+                sys.modules.pop(n)
+            else:
+                sys.modules[n] = m
+
+
+def test_lightning_attribute_dict_reads_as_a_dict(tmp_path):
+    """Lightning pickles its hparams as AttributeDict; the stand-in reads it as a dict."""
+    module = "pytorch_lightning.utilities.parsing"
+    mod, cls = _module_class(module, "AttributeDict")
+    ckpt = str(tmp_path / "pl.ckpt")
+    state = _randomised("mini").state_dict()
+    _save_with_module(ckpt, state, module, (mod, {"hparams": cls(lr=1e-3)}))
+    obj = read_torch_zip(ckpt)
+    assert obj["hparams"] == {"lr": 1e-3}
     for k, v in state.items():
         assert torch.equal(obj["state_dict"][k], v) and obj["state_dict"][k].dtype == v.dtype, k
-    out = str(tmp_path / "odd.safetensors")
+    out = str(tmp_path / "pl.safetensors")
     assert convert(ckpt, out)["architecture"] == "mini"
     load_weights(out, build_model("mini"))
+
+
+@pytest.mark.parametrize("payload", ["system", "eval", "subprocess", "import", "unknown_class"])
+def test_malicious_checkpoints_run_nothing(tmp_path, payload):
+    """A pickle that would call os.system, eval, subprocess.call or __import__, or construct a
+    class of another module, hidden in an otherwise valid checkpoint: refused with the global's
+    name, nothing runs, nothing is written, the CLI exits 1."""
+    marker = tmp_path / "pwned"
+    command = f"touch {marker}"
+    calls = {
+        "system": (os.system, (command,)),
+        "eval": (eval, (f"__import__('os').system({command!r})",)),
+        "subprocess": (subprocess.call, (["touch", str(marker)],)),
+        "import": (__import__, ("os",)),
+        "unknown_class": None,
+    }
+    module = "innocent_looking"
+    mod, cls = _module_class(module, "Callback", reduce=calls[payload])
+    ckpt = str(tmp_path / "evil.ckpt")
+    hidden = {"callbacks": {"ModelCheckpoint": [cls()]}}
+    _save_with_module(ckpt, _randomised("mini").state_dict(), module, (mod, hidden))
+    refused = {"system": "posix.system", "eval": "builtins.eval", "subprocess": "subprocess.call",
+               "import": "builtins.__import__", "unknown_class": "innocent_looking.Callback"}[payload]
+    out = str(tmp_path / "evil.safetensors")
+    with pytest.raises(ValueError, match=f"refusing the pickled global {refused}"):
+        convert(ckpt, out)
+    proc = subprocess.run([sys.executable, "-m", "spvloc_train.convert_checkpoint", ckpt, out],
+                          capture_output=True, text=True, env=ENV)
+    assert proc.returncode == 1 and refused in proc.stderr, proc.stderr
+    assert not marker.exists() and not os.path.exists(out)
 
 
 def test_zip_reader_matches_torch_load(tmp_path):
@@ -198,9 +247,9 @@ def test_zip_reader_matches_torch_load(tmp_path):
            "e": torch.zeros(0), "s": torch.tensor(5.0)}  # fmt: skip
     path = str(tmp_path / "z.pt")
     torch.save(obj, path)
-    ours, stubbed = read_torch_zip(path)
-    ref = torch.load(path)
-    assert stubbed == [] and set(ours) == set(ref)
+    ours = read_torch_zip(path)
+    ref = torch.load(path)  # our own file: the trusted loader is the oracle here
+    assert set(ours) == set(ref)
     for k in ref:
         assert ours[k].dtype == ref[k].dtype and torch.equal(ours[k], ref[k]), k
     assert isinstance(ours["p"], torch.nn.Parameter)
