@@ -535,7 +535,8 @@ class PerspectiveImageFromLayout(nn.Module):
 
     # -- training forward -----------------------------------------------------------------
 
-    def forward(self, query, pano, fov, pano_query_index=None, negative_pairs=None):
+    def forward(self, query, pano, fov, pano_query_index=None, negative_pairs=None,
+                mask_index=None):
         """Everything the losses need, for B queries and P panoramas.
 
         query (B, 3, S, S); pano (P, 1, 128, 256); fov (B,) radians, per query;
@@ -545,6 +546,7 @@ class PerspectiveImageFromLayout(nn.Module):
         delta_t (P, 3), log_q (P, 3). `negative_pairs` (query index (M,), pano index (M,))
         adds neg_cls_logits (M, N, 2): the class logits of extra pairs of a query with a pano
         of another room (the trainer's wrong-room negatives; no box, mask or pose for them).
+        `mask_index` (Q,) long runs the viewport decoder on those pairs only (mask (Q, 1, ...)).
         """
         e, f, _, _ = self.encode_query(query)
         if pano_query_index is None:
@@ -571,7 +573,8 @@ class PerspectiveImageFromLayout(nn.Module):
             cls=cls,
             cls_logits=cls_logits,
             reg=reg,
-            mask=self.mask(corr["r_star"]),
+            mask=self.mask(corr["r_star"] if mask_index is None else
+                           corr["r_star"][mask_index]),
             score=self.score(cls),
             delta_t=delta_t,
             log_q=log_q,

@@ -63,6 +63,10 @@ DEFAULTS = {
         "negative_weight": 0.0,
         "ranking_weight": 0.0,
         "ranking_temperature": 1.0,
+        # Viewport-mask loss on this many of each query's K pairs per step (0: all, the
+        # reference); the full-resolution decoder is the costliest part of a mini step. The
+        # pairs rotate with the step, so every reference slot is supervised in turn.
+        "mask_pairs_per_query": 0,
     },
 }
 
@@ -146,34 +150,49 @@ def image_format(x: torch.Tensor, channels_last: bool) -> torch.Tensor:
                         torch.contiguous_format)
 
 
+def mask_pairs(n: int, k: int, per_query: int, step: int) -> torch.Tensor | None:
+    """The pairs whose viewport mask is supervised at `step`: for each of n queries the
+    `per_query` of its k pairs at slots (step + j) mod k; None for all of them (0 or >= k)."""
+    if per_query <= 0 or per_query >= k:
+        return None
+    slots = (step + torch.arange(per_query)) % k
+    return (torch.arange(n)[:, None] * k + slots[None, :]).reshape(-1)
+
+
 def forward_batch(model, b: dict, channels_last: bool = False, bf16: bool = False,
-                  negatives: bool = False) -> dict:
+                  negatives: bool = False, mask_index: torch.Tensor | None = None) -> dict:
     """Runs the network on a training batch: B queries against K panoramas each, and with
-    `negatives` also on the batch's wrong-room pairs. With `bf16` it runs under bfloat16
-    autocast and returns the outputs as fp32, for the losses."""
+    `negatives` also on the batch's wrong-room pairs; the viewport decoder on the pairs of
+    `mask_index` only (default all). With `bf16` it runs under bfloat16 autocast and returns
+    the outputs as fp32, for the losses."""
     n, k = b["query"].shape[0], b["panos_per_query"]
     device = b["query"].device
     index = torch.arange(n, device=device).repeat_interleave(k)
     pairs = b.get("negative_pairs") if negatives else None
     if pairs is not None:
         pairs = tuple(p.to(device) for p in pairs)
+    if mask_index is not None:
+        mask_index = mask_index.to(device)
     with torch.autocast(device.type, dtype=torch.bfloat16, enabled=bf16):
         out = model(image_format(b["query"], channels_last),
                     image_format(b["pano"], channels_last), b["fov"], pano_query_index=index,
-                    negative_pairs=pairs)
+                    negative_pairs=pairs, mask_index=mask_index)
     return {name: v.float() for name, v in out.items()} if bf16 else out
 
 
 def batch_losses(model, criterion, b: dict, out: dict, decoder_loss: bool,
-                 ranking_temperature: float = 1.0) -> dict:
+                 ranking_temperature: float = 1.0,
+                 mask_index: torch.Tensor | None = None) -> dict:
     """The reference's loss terms (official-spvloc.md section 4) of one batch, plus
-    `negatives` and `ranking` when the forward ran on wrong-room pairs (forward_batch)."""
+    `negatives` and `ranking` when the forward ran on wrong-room pairs (forward_batch); the
+    mask term over the pairs of `mask_index` (those forward_batch decoded; default all)."""
     k = b["panos_per_query"]
+    gt_mask = b["mask"] if mask_index is None else b["mask"][mask_index.to(b["mask"].device)]
     terms = losses_mod.spvloc_losses(
         cls_logits=out["cls_logits"], reg=out["reg"], mask_logits=out["mask"],
         delta_t=out["delta_t"],
         log_q=out["log_q"], layout=out["layout"] if decoder_loss else None,
-        gt_box=b["box"], gt_label=b["box_label"], gt_mask=b["mask"], gt_delta_t=b["delta_t"],
+        gt_box=b["box"], gt_label=b["box_label"], gt_mask=gt_mask, gt_delta_t=b["delta_t"],
         near=b["near"], gt_log_q=b["log_q"].repeat_interleave(k, 0),
         gt_normal=b["query_normal"], gt_semantic=b["query_semantic"],
         anchors=model.anchors if hasattr(model, "anchors") else None)
@@ -462,9 +481,11 @@ def train(cfg: dict, out: str, resume: bool = False, init: str | None = None) ->
         _, b = next(stream)
         b = to_device(b, device)
         t1 = time.time()
-        out_b = forward_batch(model, b, channels_last, bool(tc["bf16"]), negatives)
+        masked = mask_pairs(b["query"].shape[0], b["panos_per_query"],
+                            int(tc["mask_pairs_per_query"]), step)
+        out_b = forward_batch(model, b, channels_last, bool(tc["bf16"]), negatives, masked)
         terms = batch_losses(model, criterion, b, out_b, bool(tc["decoder_loss"]),
-                             float(tc["ranking_temperature"]))
+                             float(tc["ranking_temperature"]), masked)
         total = total_loss(criterion, terms, tc)
         opt.zero_grad(set_to_none=True)
         if torch.isfinite(total):
@@ -529,6 +550,9 @@ def main(argv=None):
     ap.add_argument("--threads", type=int, help="override train.threads (torch intra-op threads)")
     ap.add_argument("--device", help="override train.device (cpu, cuda, cuda:N)")
     ap.add_argument("--init", help="start a new run from this exported .safetensors (not with --resume)")
+    ap.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                    help="override one config key (VALUE is YAML), e.g. "
+                         "train.mask_pairs_per_query=2; repeatable")
     args = ap.parse_args(argv)
     if args.resume and os.path.exists(os.path.join(args.out, "config.yaml")):
         cfg = load_config(os.path.join(args.out, "config.yaml"))
@@ -537,6 +561,16 @@ def main(argv=None):
         cfg = checkpoint_config(os.path.join(args.out, "last.pt"))
     else:
         cfg = load_config(args.config)
+    for item in args.set:
+        key, sep, value = item.partition("=")
+        section, dot, name = key.partition(".")
+        if not sep or not dot or section not in ("data", "train"):
+            ap.error(f"--set {item!r}: expected data.KEY=VALUE or train.KEY=VALUE")
+        try:
+            cfg = checked_config(_merge(cfg, {section: {name: yaml.safe_load(value)}}),
+                                 f"--set {item}")
+        except (ValueError, yaml.YAMLError) as e:
+            ap.error(str(e))
     if args.steps is not None:
         cfg["train"]["steps"] = args.steps
     if args.milestone_steps is not None:

@@ -65,6 +65,21 @@ def test_milestone_steps_override(monkeypatch, capsys):
         assert "--milestone-steps" in capsys.readouterr().err
 
 
+def test_set_overrides_one_key(monkeypatch, capsys):
+    seen = []
+    monkeypatch.setattr(train_mod, "train", lambda cfg, out, resume, init: seen.append(cfg))
+    mini = os.path.join(CONFIGS, "mini.yaml")
+    train_mod.main(["--config", mini, "--out", "unused", "--set", "train.mask_pairs_per_query=2",
+                    "--set", "data.fov_focus_deg=[80, 100]"])
+    assert seen[0]["train"]["mask_pairs_per_query"] == 2
+    assert seen[0]["data"]["fov_focus_deg"] == [80, 100]
+    assert seen[0]["train"]["batch_size"] == 8  # the rest stays
+    for bad in ("train.nope=1", "mask_pairs_per_query=2", "train.lr", "model.x=1"):
+        with pytest.raises(SystemExit):
+            train_mod.main(["--config", mini, "--out", "unused", "--set", bad])
+        assert "--set" in capsys.readouterr().err
+
+
 def test_device_override_and_errors(monkeypatch, capsys):
     seen = []
     monkeypatch.setattr(train_mod, "train", lambda cfg, out, resume, init: seen.append(cfg))

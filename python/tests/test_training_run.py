@@ -11,6 +11,7 @@ import torch
 
 from spvloc_train import data as data_mod
 from spvloc_train import export as export_mod
+from spvloc_train import losses as losses_mod
 from spvloc_train import safetensors_io
 from spvloc_train import train as train_mod
 from spvloc_train.model import build_model
@@ -169,6 +170,24 @@ def test_negatives_and_ranking_train(tmp_path):
     out = train_mod.forward_batch(model, b)
     assert "neg_cls_logits" not in out
     assert "ranking" not in train_mod.batch_losses(model, model.gnn_loss, b, out, True)
+
+
+def test_mask_pairs_rotate_and_match_the_full_decoder():
+    assert train_mod.mask_pairs(2, 5, 0, 7) is None and train_mod.mask_pairs(2, 5, 5, 7) is None
+    assert train_mod.mask_pairs(2, 5, 2, 0).tolist() == [0, 1, 5, 6]
+    assert train_mod.mask_pairs(2, 5, 2, 4).tolist() == [4, 0, 9, 5]  # slots 4 and 0
+    torch.manual_seed(0)
+    b = data_mod.OnlineBatches(data_mod.DataConfig(), 128, 2, seed=3, augment=False).batch(0)
+    model = build_model("mini").eval()
+    index = train_mod.mask_pairs(2, b["panos_per_query"], 2, 3)
+    with torch.no_grad():
+        full = train_mod.forward_batch(model, b)
+        part = train_mod.forward_batch(model, b, mask_index=index)
+    assert part["mask"].shape[0] == 4
+    torch.testing.assert_close(part["mask"], full["mask"][index])
+    terms = train_mod.batch_losses(model, model.gnn_loss, b, part, True, mask_index=index)
+    expected = losses_mod.mask_loss(full["mask"][index], b["mask"][index])
+    assert float(terms["mask"]) == pytest.approx(float(expected), rel=1e-6)
 
 
 def test_validation_on_a_cut_test_set(tmp_path):
