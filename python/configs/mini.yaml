@@ -45,3 +45,4 @@ train:
   negative_weight: 1.0        # focal loss of the wrong-room pairs, weighted like classification
   ranking_weight: 0.5         # InfoNCE over each query's panoramas (max-anchor logits)
   ranking_temperature: 1.0
+  mask_pairs_per_query: 2     # viewport-mask loss on 2 of the 5 pairs per query (1.35x faster steps)
