@@ -556,25 +556,32 @@ class PerspectiveImageFromLayout(nn.Module):
                 pano_query_index = torch.arange(pano.shape[0], device=pano.device)
         fov = torch.as_tensor(fov, dtype=query.dtype, device=query.device).reshape(-1)
         pano_feat = self.encode_pano(pano)
-        corr = self.correlate(f[pano_query_index], pano_feat)
+        p = pano_feat.shape[0]
+        query_index, paired = pano_query_index, pano_feat
+        if negative_pairs is not None:
+            # One correlation batch for all pairs: its BatchNorms then normalise and track the
+            # statistics of the whole mix, as they are used at test time. (Two calls would give
+            # the negatives their own batch statistics and running stats the test never sees.)
+            query_index = torch.cat([query_index, negative_pairs[0]])
+            paired = torch.cat([paired, pano_feat[negative_pairs[1]]])
+        corr = self.correlate(f[query_index], paired)
+        r_star, r_star_up = corr["r_star"][:p], corr["r_star_up"]
         bbd = self.bounding_box_decoder
-        cls_logits = bbd.classification.logits(corr["r_star_up"])
-        cls, reg = torch.sigmoid(cls_logits), bbd.regression(corr["r_star_up"])
+        all_logits = bbd.classification.logits(r_star_up)
+        cls_logits, r_star_up = all_logits[:p], r_star_up[:p]
+        cls, reg = torch.sigmoid(cls_logits), bbd.regression(r_star_up)
         fov_p = fov[pano_query_index] if fov.numel() > 1 else fov
-        _, _, delta_t, log_q = self.pose(corr["r_star_up"], fov_p)
+        _, _, delta_t, log_q = self.pose(r_star_up, fov_p)
         extra = {}
         if negative_pairs is not None:
-            qi, pi = negative_pairs
-            neg = self.correlate(f[qi], pano_feat[pi])
-            extra["neg_cls_logits"] = bbd.classification.logits(neg["r_star_up"])
+            extra["neg_cls_logits"] = all_logits[p:]
         return dict(
             **extra,
             layout=self.layout(e),
             cls=cls,
             cls_logits=cls_logits,
             reg=reg,
-            mask=self.mask(corr["r_star"] if mask_index is None else
-                           corr["r_star"][mask_index]),
+            mask=self.mask(r_star if mask_index is None else r_star[mask_index]),
             score=self.score(cls),
             delta_t=delta_t,
             log_q=log_q,

@@ -330,3 +330,16 @@ def test_negative_pairs_match_the_paired_forward():
         direct = model(q, pano, torch.tensor([1.0, 1.4]), torch.tensor([1, 0, 0]))
     torch.testing.assert_close(out["neg_cls_logits"][0], direct["cls_logits"][0])
     torch.testing.assert_close(out["neg_cls_logits"][1], direct["cls_logits"][2])
+
+
+def test_negative_pairs_share_one_batchnorm_batch():
+    # In training the negatives go through the correlation BatchNorms in the same batch as the
+    # reference pairs: the running statistics are updated once per forward, from the whole mix.
+    torch.manual_seed(0)
+    model = build_model("mini").train()
+    bn = model.bounding_box_decoder.correlation_model.r_star_conv.bn
+    q = torch.randn(2, 3, 128, 128)
+    pano = torch.randint(0, 6, (3, 1, 128, 256)).float()
+    model(q, pano, torch.tensor([1.0, 1.4]), torch.tensor([0, 0, 1]),
+          negative_pairs=(torch.tensor([1, 0]), torch.tensor([0, 2])))
+    assert int(bn.num_batches_tracked) == 1
