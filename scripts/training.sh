@@ -7,7 +7,7 @@
 # resume: puts the committed checkpoint and log into RUN (default runs/mini6) unless RUN has a
 # newer one, makes the validation set (scripts/make_testset.sh 40000000 validation) if it is
 # missing, copies the built spvloc_py into RUN/lib (a rebuild cannot pull it from under the
-# trainer) and starts the trainer with --resume at nice 10, logging to RUN/train.out. Extra
+# trainer) and starts the trainer with --resume at nice NICE (default 10), logging to RUN/train.out. Extra
 # arguments go to the trainer (e.g. --steps 12000 --milestone-steps 9000 10500).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -26,7 +26,7 @@ resume)
   module=$(ls -t build*/python/spvloc_py*.so 2>/dev/null | head -n 1)
   [[ -n "$module" ]] || { echo "error: spvloc_py is not built (scripts/build.sh)" >&2; exit 1; }
   cp "$module" "$run/lib/"
-  PYTHONPATH=python:$run/lib nohup nice -n 10 /usr/bin/python3 -m spvloc_train.train \
+  PYTHONPATH=python:$run/lib nohup nice -n "${NICE:-10}" /usr/bin/python3 -m spvloc_train.train \
     --config python/configs/mini.yaml --out "$run" --resume "$@" >>"$run/train.out" 2>&1 &
   echo "training in the background (pid $!): tail -f $run/train.log"
   ;;
