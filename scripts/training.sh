@@ -7,8 +7,9 @@
 # resume: puts the committed checkpoint and log into RUN (default runs/mini6) unless RUN has a
 # newer one, makes the validation set (scripts/make_testset.sh 40000000 validation) if it is
 # missing, copies the built spvloc_py into RUN/lib (a rebuild cannot pull it from under the
-# trainer) and starts the trainer with --resume at nice NICE (default 10), logging to RUN/train.out. Extra
-# arguments go to the trainer (e.g. --steps 12000 --milestone-steps 9000 10500).
+# trainer) and starts the trainer with --resume at nice NICE (default 10), logging to
+# RUN/train.out. Extra arguments go to the trainer (e.g. --steps 12000 --milestone-steps 9000
+# 10500).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 run=${RUN:-runs/mini6}
