@@ -9,6 +9,17 @@
 
 using namespace spvloc;
 
+namespace {
+/// Sample options with small images (32×64 panoramas), so that a sample renders quickly.
+render::TrainingSampleOptions small_options(int query_size) {
+    render::TrainingSampleOptions o;
+    o.query_size = query_size;
+    o.pano_height = 32;
+    o.pano_width = 64;
+    return o;
+}
+} // namespace
+
 TEST_CASE("class fractions and the reference batch filter") {
     std::vector<std::uint8_t> sem(1000, 3); // all wall
     CHECK(render::class_fractions(sem)[3] == doctest::Approx(1.0));
@@ -29,10 +40,7 @@ TEST_CASE("class fractions and the reference batch filter") {
 
 TEST_CASE("training samples: ranges, references, viewport invariants, determinism") {
     const render::TrainingHome home(5);
-    render::TrainingSampleOptions o;
-    o.query_size = 48;
-    o.pano_height = 32;
-    o.pano_width = 64;
+    render::TrainingSampleOptions o = small_options(48);
     scene::SynthRng rng_a(17), rng_b(17);
     const render::TrainingSample a = render::make_training_sample(home, rng_a, o);
     const render::TrainingSample b = render::make_training_sample(home, rng_b, o);
@@ -98,10 +106,7 @@ TEST_CASE("training batches do not depend on the thread count") {
 
 TEST_CASE("training samples: supersampled photo, FoV focus, wider homes") {
     const render::TrainingHome home(5);
-    render::TrainingSampleOptions o;
-    o.query_size = 32;
-    o.pano_height = 32;
-    o.pano_width = 64;
+    render::TrainingSampleOptions o = small_options(32);
     scene::SynthRng rng_a(3), rng_b(3);
     const render::TrainingSample plain = render::make_training_sample(home, rng_a, o);
     o.photo_size = 80;
