@@ -29,7 +29,7 @@ def name(path: str) -> str:
 
 
 def row(path: str) -> str:
-    r = load(path, "6d", "rooms")
+    r = load(path)
     try:
         t, rooms = r["6d"], r["rooms"]
         cells = [r["references_per_scene"], 100 * t["recall_10cm"], 100 * t["recall_50cm"],
