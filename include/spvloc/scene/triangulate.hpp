@@ -1,348 +1,45 @@
 // SPDX-License-Identifier: Apache-2.0
 /// @file Triangulation of planar polygons with holes and the scene's clipped/unclipped meshes.
+/// Real annotations (Structured3D) have holes that touch or cross their wall's boundary,
+/// collinear and duplicate vertices and sub-millimetre jitter. A polygon is read as the dataset
+/// means it, its boundary minus the union of its holes: Clipper does the clean-up and the
+/// Boolean on a 0.1 mm integer grid, and CGAL's constrained Delaunay triangulation, with exact
+/// predicates, triangulates the result (docs/scenes.md says why these two).
 #pragma once
 
 #include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdint>
-#include <deque>
 #include <limits>
+#include <list>
+#include <map>
 #include <string>
+#include <utility>
 #include <vector>
 
+#include <CGAL/Constrained_Delaunay_triangulation_2.h>
+#include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
+#include <CGAL/Triangulation_face_base_with_info_2.h>
+#include <CGAL/Triangulation_vertex_base_with_info_2.h>
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <polyclipping/clipper.hpp>
 
 #include <spvloc/core/error.hpp>
 #include <spvloc/scene/scene.hpp>
 
 namespace spvloc::scene {
 
+/// Grid that polygon vertices snap to before clean-up and Booleans: the data is millimetres with
+/// float noise (Structured3D jitters shared corners by 1e-4 mm), so detail under 0.1 mm is noise.
+inline constexpr double polygon_snap_m = 1e-4;
+
+/// Largest |coordinate| a polygon may have (1,000 km): far beyond any building, well inside the
+/// integer range of the snapped grid.
+inline constexpr double polygon_max_coordinate_m = 1e6;
+
 namespace detail {
-
-/// Ear clipping with hole bridging on a circular doubly linked list. The algorithm follows
-/// Held, "FIST: Fast industrial-strength triangulation of polygons" (2001) and the variant
-/// popularised by mapbox/earcut: holes are bridged to the outer ring left to right, ears are
-/// clipped, and stuck rings are cured of local self-intersections or split along a valid
-/// diagonal. Input rings may have either orientation.
-class EarClipper {
-  public:
-    /// Triangulates `outer` minus `holes` (2-D); returns triangles as indices into the
-    /// concatenation outer, holes[0], holes[1], ...
-    [[nodiscard]] std::vector<std::array<std::uint32_t, 3>>
-    run(const std::vector<Eigen::Vector2d>& outer,
-        const std::vector<std::vector<Eigen::Vector2d>>& holes) {
-        std::uint32_t base = 0;
-        Node* outer_node = ring(outer, base, true);
-        base += std::uint32_t(outer.size());
-        if (!outer_node || outer_node->next == outer_node->prev)
-            return {};
-        std::vector<Node*> queue;
-        for (const auto& h : holes) {
-            Node* list = ring(h, base, false);
-            base += std::uint32_t(h.size());
-            if (!list)
-                continue;
-            if (list == list->next)
-                list->steiner = true;
-            queue.push_back(leftmost(list));
-        }
-        std::sort(queue.begin(), queue.end(), [](const Node* a, const Node* b) {
-            return a->x < b->x || (a->x == b->x && a->y < b->y);
-        });
-        for (Node* hole : queue)
-            outer_node = eliminate_hole(hole, outer_node);
-        clip(outer_node, 0);
-        return std::move(triangles_);
-    }
-
-  private:
-    struct Node {
-        std::uint32_t i;
-        double x, y;
-        Node* prev = nullptr;
-        Node* next = nullptr;
-        bool steiner = false;
-    };
-
-    Node* insert(std::uint32_t i, const Eigen::Vector2d& p, Node* last) {
-        Node* n = &nodes_.emplace_back(Node{i, p.x(), p.y()});
-        if (!last) {
-            n->prev = n->next = n;
-        } else {
-            n->next = last->next;
-            n->prev = last;
-            last->next->prev = n;
-            last->next = n;
-        }
-        return n;
-    }
-    static void remove(Node* p) {
-        p->next->prev = p->prev;
-        p->prev->next = p->next;
-    }
-    static bool equals(const Node* a, const Node* b) { return a->x == b->x && a->y == b->y; }
-    /// Negative for a left (counter-clockwise) turn p -> q -> r.
-    static double area(const Node* p, const Node* q, const Node* r) {
-        return (q->y - p->y) * (r->x - q->x) - (q->x - p->x) * (r->y - q->y);
-    }
-
-    /// Links a ring counter-clockwise (`ccw`) or clockwise, dropping a closing duplicate.
-    Node* ring(const std::vector<Eigen::Vector2d>& pts, std::uint32_t base, bool ccw) {
-        Node* last = nullptr;
-        if (ccw == (signed_area_2d(pts) > 0)) {
-            for (std::size_t k = 0; k < pts.size(); ++k)
-                last = insert(base + std::uint32_t(k), pts[k], last);
-        } else {
-            for (std::size_t k = pts.size(); k-- > 0;)
-                last = insert(base + std::uint32_t(k), pts[k], last);
-        }
-        if (last && equals(last, last->next)) {
-            remove(last);
-            last = last->next;
-        }
-        return last;
-    }
-
-    /// Removes duplicate and collinear points between start and end.
-    static Node* filter(Node* start, Node* end = nullptr) {
-        if (!start)
-            return start;
-        if (!end)
-            end = start;
-        Node* p = start;
-        bool again = false;
-        do {
-            again = false;
-            if (!p->steiner && (equals(p, p->next) || area(p->prev, p, p->next) == 0)) {
-                remove(p);
-                p = end = p->prev;
-                if (p == p->next)
-                    break;
-                again = true;
-            } else {
-                p = p->next;
-            }
-        } while (again || p != end);
-        return end;
-    }
-
-    void emit(const Node* a, const Node* b, const Node* c) {
-        triangles_.push_back({a->i, b->i, c->i});
-    }
-
-    void clip(Node* ear, int pass) {
-        if (!ear)
-            return;
-        Node* stop = ear;
-        while (ear->prev != ear->next) {
-            Node* prev = ear->prev;
-            Node* next = ear->next;
-            if (is_ear(ear)) {
-                emit(prev, ear, next);
-                remove(ear);
-                ear = next->next;
-                stop = next->next;
-                continue;
-            }
-            ear = next;
-            if (ear == stop) {
-                if (pass == 0) {
-                    clip(filter(ear), 1);
-                } else if (pass == 1) {
-                    clip(cure_local_intersections(filter(ear)), 2);
-                } else {
-                    split_clip(ear);
-                }
-                break;
-            }
-        }
-    }
-
-    static bool point_in_triangle(double ax, double ay, double bx, double by, double cx, double cy,
-                                  double px, double py) {
-        return (cx - px) * (ay - py) >= (ax - px) * (cy - py) &&
-               (ax - px) * (by - py) >= (bx - px) * (ay - py) &&
-               (bx - px) * (cy - py) >= (cx - px) * (by - py);
-    }
-
-    static bool is_ear(const Node* ear) {
-        const Node* a = ear->prev;
-        const Node* b = ear;
-        const Node* c = ear->next;
-        if (area(a, b, c) >= 0)
-            return false; // reflex
-        for (const Node* p = c->next; p != a; p = p->next)
-            if (point_in_triangle(a->x, a->y, b->x, b->y, c->x, c->y, p->x, p->y) &&
-                area(p->prev, p, p->next) >= 0)
-                return false;
-        return true;
-    }
-
-    Node* cure_local_intersections(Node* start) {
-        Node* p = start;
-        do {
-            Node* a = p->prev;
-            Node* b = p->next->next;
-            if (!equals(a, b) && intersects(a, p, p->next, b) && locally_inside(a, b) &&
-                locally_inside(b, a)) {
-                emit(a, p, b);
-                remove(p);
-                remove(p->next);
-                p = start = b;
-            }
-            p = p->next;
-        } while (p != start);
-        return filter(p);
-    }
-
-    void split_clip(Node* start) {
-        Node* a = start;
-        do {
-            for (Node* b = a->next->next; b != a->prev; b = b->next) {
-                if (a->i != b->i && is_valid_diagonal(a, b)) {
-                    Node* c = split(a, b);
-                    a = filter(a, a->next);
-                    c = filter(c, c->next);
-                    clip(a, 0);
-                    clip(c, 0);
-                    return;
-                }
-            }
-            a = a->next;
-        } while (a != start);
-    }
-
-    Node* eliminate_hole(Node* hole, Node* outer_node) {
-        Node* bridge = find_hole_bridge(hole, outer_node);
-        if (!bridge)
-            return outer_node;
-        Node* bridge_reverse = split(bridge, hole);
-        filter(bridge_reverse, bridge_reverse->next);
-        return filter(bridge, bridge->next);
-    }
-
-    /// David Eberly's hole bridge: cast a ray left from the hole's leftmost point.
-    static Node* find_hole_bridge(const Node* hole, Node* outer_node) {
-        Node* p = outer_node;
-        const double hx = hole->x, hy = hole->y;
-        double qx = -std::numeric_limits<double>::infinity();
-        Node* m = nullptr;
-        do {
-            if (hy <= p->y && hy >= p->next->y && p->next->y != p->y) {
-                const double x = p->x + (hy - p->y) * (p->next->x - p->x) / (p->next->y - p->y);
-                if (x <= hx && x > qx) {
-                    qx = x;
-                    m = p->x < p->next->x ? p : p->next;
-                    if (x == hx)
-                        return m; // the hole touches the outer segment
-                }
-            }
-            p = p->next;
-        } while (p != outer_node);
-        if (!m)
-            return nullptr;
-        const Node* stop = m;
-        const double mx = m->x, my = m->y;
-        double tan_min = std::numeric_limits<double>::infinity();
-        p = m;
-        do {
-            if (hx >= p->x && p->x >= mx && hx != p->x &&
-                point_in_triangle(hy < my ? hx : qx, hy, mx, my, hy < my ? qx : hx, hy, p->x,
-                                  p->y)) {
-                const double tan = std::abs(hy - p->y) / (hx - p->x);
-                if (locally_inside(p, hole) &&
-                    (tan < tan_min ||
-                     (tan == tan_min &&
-                      (p->x > m->x || (p->x == m->x && sector_contains_sector(m, p)))))) {
-                    m = p;
-                    tan_min = tan;
-                }
-            }
-            p = p->next;
-        } while (p != stop);
-        return m;
-    }
-
-    static bool sector_contains_sector(const Node* m, const Node* p) {
-        return area(m->prev, m, p->prev) < 0 && area(p->next, m, m->next) < 0;
-    }
-    static Node* leftmost(Node* start) {
-        Node* p = start;
-        Node* best = start;
-        do {
-            if (p->x < best->x || (p->x == best->x && p->y < best->y))
-                best = p;
-            p = p->next;
-        } while (p != start);
-        return best;
-    }
-    static int sign(double v) { return v > 0 ? 1 : v < 0 ? -1 : 0; }
-    static bool on_segment(const Node* p, const Node* q, const Node* r) {
-        return q->x <= std::max(p->x, r->x) && q->x >= std::min(p->x, r->x) &&
-               q->y <= std::max(p->y, r->y) && q->y >= std::min(p->y, r->y);
-    }
-    static bool intersects(const Node* p1, const Node* q1, const Node* p2, const Node* q2) {
-        const int o1 = sign(area(p1, q1, p2)), o2 = sign(area(p1, q1, q2));
-        const int o3 = sign(area(p2, q2, p1)), o4 = sign(area(p2, q2, q1));
-        if (o1 != o2 && o3 != o4)
-            return true;
-        return (o1 == 0 && on_segment(p1, p2, q1)) || (o2 == 0 && on_segment(p1, q2, q1)) ||
-               (o3 == 0 && on_segment(p2, p1, q2)) || (o4 == 0 && on_segment(p2, q1, q2));
-    }
-    static bool intersects_polygon(const Node* a, const Node* b) {
-        const Node* p = a;
-        do {
-            if (p->i != a->i && p->next->i != a->i && p->i != b->i && p->next->i != b->i &&
-                intersects(p, p->next, a, b))
-                return true;
-            p = p->next;
-        } while (p != a);
-        return false;
-    }
-    static bool locally_inside(const Node* a, const Node* b) {
-        return area(a->prev, a, a->next) < 0 ? area(a, b, a->next) >= 0 && area(a, a->prev, b) >= 0
-                                             : area(a, b, a->prev) < 0 || area(a, a->next, b) < 0;
-    }
-    static bool middle_inside(const Node* a, const Node* b) {
-        const Node* p = a;
-        bool inside = false;
-        const double px = (a->x + b->x) / 2, py = (a->y + b->y) / 2;
-        do {
-            if ((p->y > py) != (p->next->y > py) && p->next->y != p->y &&
-                px < (p->next->x - p->x) * (py - p->y) / (p->next->y - p->y) + p->x)
-                inside = !inside;
-            p = p->next;
-        } while (p != a);
-        return inside;
-    }
-    static bool is_valid_diagonal(const Node* a, const Node* b) {
-        return a->next->i != b->i && a->prev->i != b->i && !intersects_polygon(a, b) &&
-               ((locally_inside(a, b) && locally_inside(b, a) && middle_inside(a, b) &&
-                 (area(a->prev, a, b->prev) != 0 || area(a, b->prev, b) != 0)) ||
-                (equals(a, b) && area(a->prev, a, a->next) > 0 && area(b->prev, b, b->next) > 0));
-    }
-    /// Splits the ring along the diagonal a-b into two rings; returns b's copy.
-    Node* split(Node* a, Node* b) {
-        Node* a2 = &nodes_.emplace_back(Node{a->i, a->x, a->y});
-        Node* b2 = &nodes_.emplace_back(Node{b->i, b->x, b->y});
-        Node* an = a->next;
-        Node* bp = b->prev;
-        a->next = b;
-        b->prev = a;
-        a2->next = an;
-        an->prev = a2;
-        b2->next = a2;
-        a2->prev = b2;
-        bp->next = b2;
-        b2->prev = bp;
-        return b2;
-    }
-
-    std::deque<Node> nodes_; // stable addresses
-    std::vector<std::array<std::uint32_t, 3>> triangles_;
-};
 
 /// Twice the vector area of a 3-D loop (Newell's method); its norm is twice the loop's area.
 [[nodiscard]] inline Eigen::Vector3d vector_area_x2(const std::vector<Eigen::Vector3d>& loop) {
@@ -352,30 +49,122 @@ class EarClipper {
     return sum;
 }
 
-/// Whether two non-adjacent edges of a 2-D loop cross properly (touching does not count).
-/// A point off an edge's line by under 1e-9 of its distance to the edge's start counts as on
-/// the line (orientation 0): rotating a home puts collinear walls a rounding error off one
-/// line, where the signs of the exact test (and FMA contraction) could make two disjoint
-/// collinear edges "cross".
-[[nodiscard]] inline bool loop_self_intersects(const std::vector<Eigen::Vector2d>& loop) {
-    auto orient = [](const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Eigen::Vector2d& c) {
-        const Eigen::Vector2d ab = b - a, ac = c - a;
-        const double v = ab.x() * ac.y() - ab.y() * ac.x();
-        const double tolerance = 1e-9 * ab.norm() * ac.norm();
-        return v > tolerance ? 1 : v < -tolerance ? -1 : 0;
-    };
-    const std::size_t n = loop.size();
-    for (std::size_t i = 0; i < n; ++i)
-        for (std::size_t j = i + 2; j < n; ++j) {
-            if (i == 0 && j == n - 1)
-                continue;
-            const auto &a = loop[i], &b = loop[(i + 1) % n], &c = loop[j], &d = loop[(j + 1) % n];
-            const int o1 = orient(a, b, c), o2 = orient(a, b, d), o3 = orient(c, d, a),
-                      o4 = orient(c, d, b);
-            if (o1 * o2 < 0 && o3 * o4 < 0)
-                return true;
+/// 2-D loops on the snapped integer grid, remembering the first input point behind each grid
+/// point so that output vertices are the input's own (edges shared with other planes stay
+/// shared exactly; only points the Boolean creates come from the grid).
+class SnappedLoops {
+  public:
+    explicit SnappedLoops(const std::string& what) : what_(what) {}
+
+    /// The loop on the grid, counter-clockwise, with duplicate, collinear and spike vertices
+    /// removed (Clipper's CleanPolygon, within 1.5 grid cells); empty when nothing with area is
+    /// left.
+    /// Throws format_error for non-finite or out-of-range coordinates and for a loop that
+    /// crosses itself by more than a grid cell's sliver.
+    ClipperLib::Path snap(const std::vector<Eigen::Vector2d>& loop) {
+        ClipperLib::Path path;
+        path.reserve(loop.size());
+        for (const auto& p : loop) {
+            if (!p.allFinite() || p.cwiseAbs().maxCoeff() > polygon_max_coordinate_m)
+                throw format_error(what_ + ": vertex coordinate out of range (|x| <= " +
+                                   std::to_string(polygon_max_coordinate_m) + " m)");
+            const ClipperLib::IntPoint q(ClipperLib::cInt(std::llround(p.x() / polygon_snap_m)),
+                                         ClipperLib::cInt(std::llround(p.y() / polygon_snap_m)));
+            originals_.emplace(std::make_pair(q.X, q.Y), p);
+            path.push_back(q);
         }
-    return false;
+        ClipperLib::CleanPolygon(path, 1.5);
+        if (path.size() < 3 || ClipperLib::Area(path) == 0.0)
+            return {};
+        if (ClipperLib::Area(path) < 0) // counter-clockwise, so that overlapping holes add up
+            std::reverse(path.begin(), path.end());
+        // A simple loop covers |signed area|; a crossing one covers more (a bow tie: the sum of
+        // its lobes against their difference). A grid cell along the boundary is rounding.
+        ClipperLib::Paths covered;
+        ClipperLib::SimplifyPolygon(path, covered, ClipperLib::pftNonZero);
+        double area = 0.0, perimeter = 0.0;
+        for (const auto& c : covered)
+            area += ClipperLib::Area(c);
+        for (std::size_t i = 0; i < path.size(); ++i) {
+            const auto &a = path[i], &b = path[(i + 1) % path.size()];
+            perimeter += std::hypot(double(b.X - a.X), double(b.Y - a.Y));
+        }
+        if (std::abs(std::abs(area) - std::abs(ClipperLib::Area(path))) > perimeter)
+            throw format_error(what_ + ": self-intersecting loop");
+        return path;
+    }
+
+    /// The input point behind a grid point, or the grid point itself (a new intersection).
+    [[nodiscard]] Eigen::Vector2d point(const ClipperLib::IntPoint& q) const {
+        const auto it = originals_.find({q.X, q.Y});
+        return it != originals_.end() ? it->second
+                                      : Eigen::Vector2d(double(q.X), double(q.Y)) * polygon_snap_m;
+    }
+
+  private:
+    std::string what_;
+    std::map<std::pair<ClipperLib::cInt, ClipperLib::cInt>, Eigen::Vector2d> originals_;
+};
+
+/// Triangles (indices into the returned points) covering the region bounded by `rings`, which
+/// do not cross or touch (Clipper's strictly simple output): a constrained Delaunay
+/// triangulation of their edges whose faces are kept where they lie inside an odd number of
+/// rings (the nesting walk of CGAL's polygon-triangulation example).
+[[nodiscard]] inline std::pair<std::vector<Eigen::Vector2d>,
+                               std::vector<std::array<std::uint32_t, 3>>>
+triangulate_rings(const std::vector<std::vector<Eigen::Vector2d>>& rings) {
+    using K = CGAL::Exact_predicates_inexact_constructions_kernel;
+    using Vb = CGAL::Triangulation_vertex_base_with_info_2<std::uint32_t, K>;
+    using Fb = CGAL::Constrained_triangulation_face_base_2<
+        K, CGAL::Triangulation_face_base_with_info_2<int, K>>;
+    using Cdt = CGAL::Constrained_Delaunay_triangulation_2<
+        K, CGAL::Triangulation_data_structure_2<Vb, Fb>, CGAL::Exact_predicates_tag>;
+    Cdt cdt;
+    for (const auto& ring : rings)
+        for (std::size_t k = 0; k < ring.size(); ++k)
+            cdt.insert_constraint(K::Point_2(ring[k].x(), ring[k].y()),
+                                  K::Point_2(ring[(k + 1) % ring.size()].x(),
+                                             ring[(k + 1) % ring.size()].y()));
+    std::vector<Eigen::Vector2d> points;
+    for (auto v : cdt.finite_vertex_handles()) {
+        v->info() = std::uint32_t(points.size());
+        points.emplace_back(v->point().x(), v->point().y());
+    }
+    // Nesting level of each face: 0 outside, +1 across each constrained edge.
+    for (auto f : cdt.all_face_handles())
+        f->info() = -1;
+    std::list<Cdt::Edge> border;
+    auto flood = [&](Cdt::Face_handle start, int level) {
+        std::list<Cdt::Face_handle> queue{start};
+        while (!queue.empty()) {
+            const auto f = queue.front();
+            queue.pop_front();
+            if (f->info() != -1)
+                continue;
+            f->info() = level;
+            for (int i = 0; i < 3; ++i) {
+                const auto n = f->neighbor(i);
+                if (n->info() != -1)
+                    continue;
+                if (cdt.is_constrained({f, i}))
+                    border.emplace_back(f, i);
+                else
+                    queue.push_back(n);
+            }
+        }
+    };
+    flood(cdt.infinite_face(), 0);
+    while (!border.empty()) {
+        const auto [f, i] = border.front();
+        border.pop_front();
+        if (f->neighbor(i)->info() == -1)
+            flood(f->neighbor(i), f->info() + 1);
+    }
+    std::vector<std::array<std::uint32_t, 3>> triangles;
+    for (auto f : cdt.finite_face_handles())
+        if (f->info() % 2 == 1)
+            triangles.push_back({f->vertex(0)->info(), f->vertex(1)->info(), f->vertex(2)->info()});
+    return {std::move(points), std::move(triangles)};
 }
 
 } // namespace detail
@@ -386,6 +175,7 @@ class EarClipper {
 }
 
 /// Area of a polygon (outer minus holes) in square metres, independent of triangulation.
+/// Holes are assumed inside the boundary and disjoint (true of built and generated scenes).
 [[nodiscard]] inline double polygon_area_m2(const Polygon& poly, bool with_holes = true) {
     double area = loop_area_m2(poly.outer);
     if (with_holes)
@@ -401,10 +191,12 @@ struct PlanarTriangles {
     std::vector<std::array<std::uint32_t, 3>> triangles;
 };
 
-/// Triangulates `outer` minus `holes` lying on the plane n.x + offset_m = 0: projects by dropping
-/// the axis of largest |n|, ear-clips (holes bridged), and lifts the points back onto the plane.
-/// Throws format_error naming `what` (e.g. "plane 12") when the loops are degenerate or
-/// self-intersecting, detected as a triangulated area that differs from the polygon's.
+/// Triangulates `outer` minus the union of `holes` on the plane n.x + offset_m = 0: projects by
+/// dropping the axis of largest |n|, snaps to the polygon_snap_m grid, cleans each loop, takes
+/// the Boolean difference (holes may touch, cross or overlap the boundary and each other) and
+/// triangulates it; vertices are lifted back onto the plane. Holes that cover the whole
+/// boundary leave no triangles. Throws format_error naming `what` (e.g. "plane 12") for a
+/// boundary without area, a loop that crosses itself, or coordinates out of range.
 [[nodiscard]] inline PlanarTriangles
 triangulate_planar(const std::vector<Eigen::Vector3d>& outer,
                    const std::vector<std::vector<Eigen::Vector3d>>& holes,
@@ -414,63 +206,67 @@ triangulate_planar(const std::vector<Eigen::Vector3d>& outer,
                            " vertices, needs at least 3");
     int drop = 0;
     normal.cwiseAbs().maxCoeff(&drop);
-    if (std::abs(normal[drop]) < 1e-12)
+    if (!normal.allFinite() || std::abs(normal[drop]) < 1e-12)
         throw format_error(what + ": plane normal is zero");
     const int ax = (drop + 1) % 3, ay = (drop + 2) % 3;
-    auto project = [&](const std::vector<Eigen::Vector3d>& loop) {
-        std::vector<Eigen::Vector2d> out;
-        out.reserve(loop.size());
+    detail::SnappedLoops grid(what);
+    auto snap = [&](const std::vector<Eigen::Vector3d>& loop) {
+        std::vector<Eigen::Vector2d> flat;
+        flat.reserve(loop.size());
         for (const auto& p : loop)
-            out.emplace_back(p[ax], p[ay]);
-        return out;
+            flat.emplace_back(p[ax], p[ay]);
+        return grid.snap(flat);
     };
+    const ClipperLib::Path boundary = snap(outer);
+    if (boundary.empty())
+        throw format_error(what + ": degenerate polygon (zero area)");
+    ClipperLib::Paths cut;
+    for (const auto& h : holes)
+        if (ClipperLib::Path p = snap(h); !p.empty())
+            cut.push_back(std::move(p));
+    ClipperLib::Clipper clipper;
+    clipper.StrictlySimple(true);
+    clipper.AddPath(boundary, ClipperLib::ptSubject, true);
+    clipper.AddPaths(cut, ClipperLib::ptClip, true);
+    ClipperLib::Paths region;
+    clipper.Execute(ClipperLib::ctDifference, region, ClipperLib::pftNonZero,
+                    ClipperLib::pftNonZero);
+    std::vector<std::vector<Eigen::Vector2d>> rings;
+    double expected = 0.0; // in grid cells
+    for (const auto& ring : region) {
+        expected += ClipperLib::Area(ring);
+        auto& r = rings.emplace_back();
+        for (const auto& q : ring)
+            r.push_back(grid.point(q));
+    }
+    auto [points, triangles] = detail::triangulate_rings(rings);
     PlanarTriangles result;
-    auto lift = [&](const Eigen::Vector2d& q) {
+    for (const auto& q : points) {
         Eigen::Vector3d p;
         p[ax] = q.x();
         p[ay] = q.y();
         p[drop] = -(offset_m + normal[ax] * q.x() + normal[ay] * q.y()) / normal[drop];
-        return p;
-    };
-    std::vector<Eigen::Vector2d> outer2 = project(outer);
-    std::vector<std::vector<Eigen::Vector2d>> holes2;
-    for (const auto& p : outer2)
-        result.vertices.push_back(lift(p));
-    for (const auto& h : holes) {
-        holes2.push_back(project(h));
-        for (const auto& p : holes2.back())
-            result.vertices.push_back(lift(p));
+        result.vertices.push_back(p);
     }
-    const double expected = std::abs(signed_area_2d(outer2)) - [&] {
-        double s = 0.0;
-        for (const auto& h : holes2)
-            s += std::abs(signed_area_2d(h));
-        return s;
-    }();
-    double scale = 0.0;
-    for (const auto& p : outer2)
-        scale = std::max(scale, p.cwiseAbs().maxCoeff());
-    if (expected <= 1e-12 * std::max(1.0, scale * scale))
-        throw format_error(what + ": degenerate polygon (zero area)");
-    if (detail::loop_self_intersects(outer2) ||
-        std::any_of(holes2.begin(), holes2.end(), detail::loop_self_intersects))
-        throw format_error(what + ": self-intersecting loop");
-    result.triangles = detail::EarClipper{}.run(outer2, holes2);
     double got = 0.0;
-    std::vector<Eigen::Vector2d> all = outer2;
-    for (const auto& h : holes2)
-        all.insert(all.end(), h.begin(), h.end());
-    for (auto& t : result.triangles) {
-        const Eigen::Vector2d e1 = all[t[1]] - all[t[0]], e2 = all[t[2]] - all[t[0]];
+    for (auto& t : triangles) {
+        const Eigen::Vector2d e1 = points[t[1]] - points[t[0]], e2 = points[t[2]] - points[t[0]];
         got += 0.5 * std::abs(e1.x() * e2.y() - e1.y() * e2.x());
         const Eigen::Vector3d& a = result.vertices[t[0]];
         if ((result.vertices[t[1]] - a).cross(result.vertices[t[2]] - a).dot(normal) < 0)
             std::swap(t[1], t[2]);
     }
-    if (std::abs(got - expected) > 1e-6 * std::max(expected, 1e-6))
-        throw format_error(what + ": self-intersecting or overlapping loops (triangulated area " +
-                           std::to_string(got) + " vs polygon area " + std::to_string(expected) +
-                           " in the projection)");
+    result.triangles = std::move(triangles);
+    // The triangles cover the region up to the input points' distance from their grid points.
+    expected *= polygon_snap_m * polygon_snap_m;
+    double perimeter = 0.0;
+    for (const auto& r : rings)
+        for (std::size_t k = 0; k < r.size(); ++k)
+            perimeter += (r[(k + 1) % r.size()] - r[k]).norm();
+    if (std::abs(got - std::abs(expected)) > 1e-9 * std::abs(expected) + perimeter * polygon_snap_m)
+        throw format_error(what + ": triangulated area " + std::to_string(got) +
+                           " m2 differs from the polygon's " + std::to_string(std::abs(expected)) +
+                           " m2 in the projection");
     return result;
 }
 
