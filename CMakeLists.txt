@@ -31,12 +31,9 @@ endif()
 if(NOT TARGET nlohmann_json::nlohmann_json)
   find_package(nlohmann_json 3.10 REQUIRED)
 endif()
-# Polygons (docs/scenes.md): Clipper for clean-up and Booleans, CGAL for the triangulation.
-find_package(PkgConfig REQUIRED)
-pkg_check_modules(polyclipping REQUIRED IMPORTED_TARGET polyclipping)
-if(NOT TARGET CGAL::CGAL)
-  set(CGAL_DO_NOT_WARN_ABOUT_CMAKE_BUILD_TYPE TRUE)
-  find_package(CGAL 5.4 REQUIRED)
+# Polygons (docs/scenes.md): GEOS's C API for clean-up, Booleans and triangulation.
+if(NOT TARGET GEOS::geos_c)
+  find_package(GEOS 3.10 REQUIRED)
 endif()
 
 # The header-only library.
@@ -47,7 +44,7 @@ target_include_directories(spvloc INTERFACE
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(spvloc INTERFACE Eigen3::Eigen xtensor nlohmann_json::nlohmann_json
-  PkgConfig::polyclipping CGAL::CGAL)
+  GEOS::geos_c)
 if(SPVLOC_USE_OPENMP)
   find_package(OpenMP REQUIRED COMPONENTS CXX)
   target_link_libraries(spvloc INTERFACE OpenMP::OpenMP_CXX)
@@ -55,6 +52,7 @@ endif()
 
 # Image decoding/encoding through Debian's compiled stb.
 if(SPVLOC_WITH_STB)
+  find_package(PkgConfig REQUIRED)
   pkg_check_modules(stb REQUIRED IMPORTED_TARGET stb)
   add_library(spvloc_image_io INTERFACE)
   add_library(spvloc::image_io ALIAS spvloc_image_io)

@@ -1,7 +1,12 @@
 // SPDX-License-Identifier: Apache-2.0
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <string>
+#include <tuple>
+#include <utility>
+#include <vector>
 
 #include <doctest/doctest.h>
 #include <nlohmann/json.hpp>
@@ -31,6 +36,59 @@ template <class F> std::string error_of(F&& fn) {
 nlohmann::json small_annotation() {
     std::ifstream in(data_dir / "two_rooms" / "annotation_3d.json");
     return nlohmann::json::parse(in);
+}
+
+/// A plane of a hand-made annotation: type, normal, offset (mm) and loops of junction indices.
+struct PlaneSpec {
+    std::string type;
+    Eigen::Vector3d normal;
+    double offset_mm;
+    std::vector<std::vector<int>> loops;
+};
+
+/// A Structured3D annotation_3d.json document from junctions (mm), planes and semantics
+/// (type, ID, plane indices); lines are the loops' edges, shared between planes.
+nlohmann::json
+annotation_of(const std::vector<Eigen::Vector3d>& junctions_mm,
+              const std::vector<PlaneSpec>& planes,
+              const std::vector<std::tuple<std::string, int, std::vector<int>>>& semantics) {
+    using nlohmann::json;
+    json doc;
+    for (std::size_t j = 0; j < junctions_mm.size(); ++j)
+        doc["junctions"].push_back(
+            {{"ID", j},
+             {"coordinate", {junctions_mm[j].x(), junctions_mm[j].y(), junctions_mm[j].z()}}});
+    std::map<std::pair<int, int>, int> line_of;
+    std::vector<std::vector<int>> plane_lines(planes.size());
+    for (std::size_t p = 0; p < planes.size(); ++p)
+        for (const auto& loop : planes[p].loops)
+            for (std::size_t k = 0; k < loop.size(); ++k) {
+                const auto key = std::minmax(loop[k], loop[(k + 1) % loop.size()]);
+                plane_lines[p].push_back(line_of.emplace(key, int(line_of.size())).first->second);
+            }
+    for (std::size_t p = 0; p < planes.size(); ++p) {
+        const PlaneSpec& plane = planes[p];
+        doc["planes"].push_back({{"ID", p},
+                                 {"type", plane.type},
+                                 {"normal", {plane.normal.x(), plane.normal.y(), plane.normal.z()}},
+                                 {"offset", plane.offset_mm}});
+        json row = json::array();
+        for (std::size_t l = 0; l < line_of.size(); ++l)
+            row.push_back(std::count(plane_lines[p].begin(), plane_lines[p].end(), int(l)) ? 1 : 0);
+        doc["planeLineMatrix"].push_back(row);
+    }
+    doc["lineJunctionMatrix"] = json::array();
+    std::vector<std::pair<int, int>> lines(line_of.size());
+    for (const auto& [ends, l] : line_of)
+        lines[std::size_t(l)] = ends;
+    for (const auto& [a, b] : lines) {
+        json row = json(std::vector<int>(junctions_mm.size(), 0));
+        row[std::size_t(a)] = row[std::size_t(b)] = 1;
+        doc["lineJunctionMatrix"].push_back(row);
+    }
+    for (const auto& [type, id, plane_ids] : semantics)
+        doc["semantics"].push_back({{"type", type}, {"ID", id}, {"planeID", plane_ids}});
+    return doc;
 }
 
 } // namespace
@@ -64,6 +122,60 @@ TEST_SUITE("scene") {
             door_tris += c == SemanticClass::door;
         CHECK(door_tris == 2);
         CHECK(room_mesh(s, 0, MeshKind::unclipped).triangles.size() == 2 + 2 + 4 * 2);
+    }
+
+    TEST_CASE("scene/s3d: real-data polygon patterns load as the dataset means them") {
+        // One 4 x 3 x 2.8 m room with Structured3D's patterns (scene_03262, planes 26/31/37):
+        // the y = 0 wall has an opening across its whole width from the floor up to 2.0 m, its
+        // corners jittered by 1e-4 mm, so that the hole shares the boundary's bottom edge; the
+        // x = 4 m wall has a collinear vertex 1e-4 mm off its bottom edge and a duplicate
+        // vertex (two junctions at one position).
+        const std::vector<Eigen::Vector3d> j{
+            {0, 0, 0},
+            {4000, 0, 0},
+            {4000, 3000, 0},
+            {0, 3000, 0}, // 0-3 floor
+            {0, 0, 2800},
+            {4000, 0, 2800},
+            {4000, 3000, 2800},
+            {0, 3000, 2800}, // 4-7 ceiling
+            {0.0000557, 0.0001, 0},
+            {3999.9999443, -0.0001, 0}, // 8-11 opening
+            {3999.9999443, -0.0001, 2000},
+            {0.0000557, 0.0001, 2000},
+            {4000.0001, 1500, 0},
+            {4000, 3000, 0}}; // 12 collinear jitter, 13 duplicate of 2
+        const std::vector<PlaneSpec> planes{{"floor", {0, 0, 1}, 0, {{0, 1, 2, 3}}},
+                                            {"ceiling", {0, 0, -1}, 2800, {{4, 5, 6, 7}}},
+                                            {"wall", {0, 1, 0}, 0, {{0, 1, 5, 4}, {8, 9, 10, 11}}},
+                                            {"door", {0, 1, 0}, 0, {{8, 9, 10, 11}}},
+                                            {"wall", {-1, 0, 0}, 4000, {{1, 12, 2, 13, 6, 5}}},
+                                            {"wall", {0, -1, 0}, 3000, {{2, 3, 7, 6}}},
+                                            {"wall", {1, 0, 0}, 0, {{3, 0, 4, 7}}}};
+        const fs::path dir = out_dir / "real_patterns";
+        fs::create_directories(dir);
+        std::ofstream(dir / "annotation_3d.json")
+            << annotation_of(j, planes, {{"living room", 0, {0, 1, 2, 4, 5, 6}}, {"door", 1, {3}}})
+                   .dump();
+        const Scene s = read_scene(dir);
+        REQUIRE(s.polygons.size() == 7);
+        CHECK(s.polygons[2].hole_fill == std::vector<int>{3});
+        auto area = [&](int p) { // of the polygon's triangulation
+            const Polygon& poly = s.polygons[std::size_t(p)];
+            const auto t =
+                triangulate_planar(poly.outer, poly.holes, poly.normal, poly.offset_m, "");
+            double sum = 0;
+            for (const auto& [a, b, c] : t.triangles)
+                sum += 0.5 *
+                       (t.vertices[b] - t.vertices[a]).cross(t.vertices[c] - t.vertices[a]).norm();
+            return sum;
+        };
+        CHECK(area(2) == doctest::Approx(4.0 * 0.8).epsilon(1e-6)); // the strip above the opening
+        CHECK(area(4) == doctest::Approx(3.0 * 2.8).epsilon(1e-6));
+        // The room as a reference panorama sees it: the opening filled with its door.
+        CHECK(mesh_area_m2(room_mesh(s, 0, MeshKind::clipped)) ==
+              doctest::Approx(12 + 12 + 3.2 + 8.0 + 8.4 + 11.2 + 8.4).epsilon(1e-6));
+        CHECK(room_at(s, 2.0, 1.5) == 0);
     }
 
     TEST_CASE("scene/s3d: S3D -> Scene -> S3D -> Scene is the identity") {

@@ -1,4 +1,5 @@
 // SPDX-License-Identifier: Apache-2.0
+#include <algorithm>
 #include <cmath>
 #include <string>
 #include <vector>
@@ -44,6 +45,38 @@ TEST_SUITE("scene") {
         CHECK(area == doctest::Approx(10.0 - 1.8 - 1.0));
     }
 
+    TEST_CASE("scene/triangulate: holes are cut as the union of what they cover") {
+        // A 4 x 2.5 wall on y = 0 (normal -y), coordinates (x, z).
+        const Eigen::Vector3d n(0, -1, 0);
+        auto loop = [](double x0, double z0, double x1, double z1) {
+            return std::vector<Eigen::Vector3d>{{x0, 0, z0}, {x1, 0, z0}, {x1, 0, z1}, {x0, 0, z1}};
+        };
+        const auto wall = loop(0, 0, 4, 2.5);
+        auto area_of = [&](const std::vector<std::vector<Eigen::Vector3d>>& holes) {
+            const auto t = triangulate_planar(wall, holes, n, 0.0, "plane 0");
+            for (const auto& tri : t.triangles) {
+                const auto& a = t.vertices[tri[0]];
+                CHECK((t.vertices[tri[1]] - a).cross(t.vertices[tri[2]] - a).dot(n) > 0);
+            }
+            return triangulated_area(t);
+        };
+        // Crossing the boundary: only the part inside is cut.
+        CHECK(area_of({loop(3.5, 1, 4.5, 2)}) == doctest::Approx(10.0 - 0.5));
+        // Overlapping holes (either orientation): their union is cut, once.
+        auto reversed = loop(1.5, 0.5, 2.5, 1.5);
+        std::reverse(reversed.begin(), reversed.end());
+        CHECK(area_of({loop(1, 0.5, 2, 1.5), reversed}) == doctest::Approx(10.0 - 1.5));
+        // Sharing the whole bottom edge, corners jittered by 1e-7 m: the strip above is left.
+        CHECK(area_of({{{1e-7, 1e-7, 0}, {4 - 1e-7, 0, -1e-7}, {4, 0, 2}, {0, 0, 2}}}) ==
+              doctest::Approx(4 * 0.5).epsilon(1e-6));
+        // Covering everything: nothing is left, and that is not an error.
+        CHECK(area_of({loop(-1, -1, 5, 3)}) == 0.0);
+        // Far outside any building: refused.
+        CHECK_THROWS_WITH_AS((void)triangulate_planar(loop(0, 0, 4e6, 1), {}, n, 0.0, "plane 2"),
+                             doctest::Contains("plane 2: vertex coordinate out of range"),
+                             spvloc::format_error);
+    }
+
     TEST_CASE("scene/triangulate: collinear edges a rounding error off one line do not cross") {
         // The ceiling of generated home 244866 (plane 56, rotated about z): edges 3 and 7 lie
         // on one wall line, disjoint, and the exact orientation signs made them "cross".
@@ -68,7 +101,8 @@ TEST_SUITE("scene") {
         // A real crossing is still refused.
         const std::vector<Eigen::Vector3d> bow_tie{{0, 0, 0}, {4, 2, 0}, {4, 0, 0}, {0, 1, 0}};
         CHECK_THROWS_WITH_AS((void)triangulate_planar(bow_tie, {}, {0, 0, 1}, 0.0, "plane 1"),
-                             "plane 1: self-intersecting loop", spvloc::format_error);
+                             doctest::Contains("plane 1: self-intersecting loop"),
+                             spvloc::format_error);
     }
 
     TEST_CASE("scene/triangulate: mesh area equals polygon area over generated homes") {

@@ -2,41 +2,35 @@
 /// @file Triangulation of planar polygons with holes and the scene's clipped/unclipped meshes.
 /// Real annotations (Structured3D) have holes that touch or cross their wall's boundary,
 /// collinear and duplicate vertices and sub-millimetre jitter. A polygon is read as the dataset
-/// means it, its boundary minus the union of its holes: Clipper does the clean-up and the
-/// Boolean on a 0.1 mm integer grid, and CGAL's constrained Delaunay triangulation, with exact
-/// predicates, triangulates the result (docs/scenes.md says why these two).
+/// means it, its boundary minus the union of its holes, with GEOS (the geometry engine of
+/// PostGIS and Shapely): snap-rounded Booleans on a 0.1 mm grid, then its constrained Delaunay
+/// triangulation (docs/scenes.md says why GEOS).
 #pragma once
 
-#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdint>
-#include <limits>
-#include <list>
+#include <geos_c.h>
 #include <map>
+#include <memory>
 #include <string>
+#include <type_traits>
 #include <utility>
 #include <vector>
 
-#include <CGAL/Constrained_Delaunay_triangulation_2.h>
-#include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
-#include <CGAL/Triangulation_face_base_with_info_2.h>
-#include <CGAL/Triangulation_vertex_base_with_info_2.h>
 #include <Eigen/Core>
 #include <Eigen/Geometry>
-#include <polyclipping/clipper.hpp>
 
 #include <spvloc/core/error.hpp>
 #include <spvloc/scene/scene.hpp>
 
 namespace spvloc::scene {
 
-/// Grid that polygon vertices snap to before clean-up and Booleans: the data is millimetres with
+/// Grid that polygon vertices snap to for clean-up and Booleans: the data is millimetres with
 /// float noise (Structured3D jitters shared corners by 1e-4 mm), so detail under 0.1 mm is noise.
 inline constexpr double polygon_snap_m = 1e-4;
 
-/// Largest |coordinate| a polygon may have (1,000 km): far beyond any building, well inside the
-/// integer range of the snapped grid.
+/// Largest |coordinate| a polygon may have (1,000 km): far beyond any building.
 inline constexpr double polygon_max_coordinate_m = 1e6;
 
 namespace detail {
@@ -49,123 +43,136 @@ namespace detail {
     return sum;
 }
 
-/// 2-D loops on the snapped integer grid, remembering the first input point behind each grid
-/// point so that output vertices are the input's own (edges shared with other planes stay
-/// shared exactly; only points the Boolean creates come from the grid).
-class SnappedLoops {
-  public:
-    explicit SnappedLoops(const std::string& what) : what_(what) {}
+/// 2-D polygon operations through GEOS's reentrant C API: one context per instance, its errors
+/// turned into format_error naming `what`. Remembers the first input point behind each grid
+/// point, so that output vertices are the input's own (edges shared with other planes stay
+/// shared exactly; only points a Boolean creates come from the grid).
+class PlanarRegion {
+    struct Deleter {
+        GEOSContextHandle_t ctx;
+        void operator()(GEOSGeometry* g) const { GEOSGeom_destroy_r(ctx, g); }
+    };
 
-    /// The loop on the grid, counter-clockwise, with duplicate, collinear and spike vertices
-    /// removed (Clipper's CleanPolygon, within 1.5 grid cells); empty when nothing with area is
-    /// left.
-    /// Throws format_error for non-finite or out-of-range coordinates and for a loop that
-    /// crosses itself by more than a grid cell's sliver.
-    ClipperLib::Path snap(const std::vector<Eigen::Vector2d>& loop) {
-        ClipperLib::Path path;
-        path.reserve(loop.size());
-        for (const auto& p : loop) {
+  public:
+    /// A GEOS geometry owned by this region's context.
+    using Geometry = std::unique_ptr<GEOSGeometry, Deleter>;
+
+    explicit PlanarRegion(std::string what) : what_(std::move(what)), ctx_(GEOS_init_r()) {
+        GEOSContext_setErrorMessageHandler_r(
+            ctx_.get(),
+            [](const char* m, void* self) { static_cast<PlanarRegion*>(self)->error_ = m; }, this);
+    }
+
+    /// The area a loop encloses, snapped to the grid, as a valid (multi)polygon; null when
+    /// nothing with area is left. Throws format_error for coordinates out of range and for a
+    /// loop that crosses itself by more than a grid cell's sliver (a simple loop encloses its
+    /// |signed area|, a bow tie the sum of its lobes rather than their difference).
+    [[nodiscard]] Geometry enclosed(const std::vector<Eigen::Vector2d>& loop) {
+        std::vector<double> xy;
+        double twice_area = 0.0, perimeter = 0.0;
+        for (std::size_t k = 0; k <= loop.size(); ++k) {
+            const Eigen::Vector2d& p = loop[k % loop.size()];
             if (!p.allFinite() || p.cwiseAbs().maxCoeff() > polygon_max_coordinate_m)
                 throw format_error(what_ + ": vertex coordinate out of range (|x| <= " +
                                    std::to_string(polygon_max_coordinate_m) + " m)");
-            const ClipperLib::IntPoint q(ClipperLib::cInt(std::llround(p.x() / polygon_snap_m)),
-                                         ClipperLib::cInt(std::llround(p.y() / polygon_snap_m)));
-            originals_.emplace(std::make_pair(q.X, q.Y), p);
-            path.push_back(q);
+            xy.insert(xy.end(), {p.x(), p.y()});
+            const Eigen::Vector2d& q = loop[(k + 1) % loop.size()];
+            if (k < loop.size()) {
+                twice_area += p.x() * q.y() - p.y() * q.x();
+                perimeter += (q - p).norm();
+                originals_.emplace(key(p), p);
+            }
         }
-        ClipperLib::CleanPolygon(path, 1.5);
-        if (path.size() < 3 || ClipperLib::Area(path) == 0.0)
-            return {};
-        if (ClipperLib::Area(path) < 0) // counter-clockwise, so that overlapping holes add up
-            std::reverse(path.begin(), path.end());
-        // A simple loop covers |signed area|; a crossing one covers more (a bow tie: the sum of
-        // its lobes against their difference). A grid cell along the boundary is rounding.
-        ClipperLib::Paths covered;
-        ClipperLib::SimplifyPolygon(path, covered, ClipperLib::pftNonZero);
-        double area = 0.0, perimeter = 0.0;
-        for (const auto& c : covered)
-            area += ClipperLib::Area(c);
-        for (std::size_t i = 0; i < path.size(); ++i) {
-            const auto &a = path[i], &b = path[(i + 1) % path.size()];
-            perimeter += std::hypot(double(b.X - a.X), double(b.Y - a.Y));
-        }
-        if (std::abs(std::abs(area) - std::abs(ClipperLib::Area(path))) > perimeter)
+        GEOSCoordSequence* seq =
+            GEOSCoordSeq_copyFromBuffer_r(ctx_.get(), xy.data(), unsigned(xy.size() / 2), 0, 0);
+        GEOSGeometry* ring = seq ? GEOSGeom_createLinearRing_r(ctx_.get(), seq) : nullptr;
+        Geometry raw = own(ring ? GEOSGeom_createPolygon_r(ctx_.get(), ring, nullptr, 0) : nullptr);
+        // GEOS refuses a loop that crosses itself by more than the grid (a TopologyException).
+        GEOSGeometry* reduced = GEOSGeom_setPrecision_r(ctx_.get(), raw.get(), polygon_snap_m, 0);
+        if (!reduced)
+            throw format_error(what_ + ": self-intersecting loop (" + error_ + ")");
+        Geometry snapped = own(reduced);
+        if (std::abs(area(snapped) - 0.5 * std::abs(twice_area)) > perimeter * polygon_snap_m)
             throw format_error(what_ + ": self-intersecting loop");
-        return path;
+        return empty(snapped) ? Geometry(nullptr, Deleter{ctx_.get()}) : std::move(snapped);
     }
 
-    /// The input point behind a grid point, or the grid point itself (a new intersection).
-    [[nodiscard]] Eigen::Vector2d point(const ClipperLib::IntPoint& q) const {
-        const auto it = originals_.find({q.X, q.Y});
-        return it != originals_.end() ? it->second
-                                      : Eigen::Vector2d(double(q.X), double(q.Y)) * polygon_snap_m;
+    /// Triangles (indices into the returned points) covering `boundary` minus the union of
+    /// `holes`, both made by enclosed().
+    [[nodiscard]] std::pair<std::vector<Eigen::Vector2d>, std::vector<std::array<std::uint32_t, 3>>>
+    triangulate_difference(const Geometry& boundary, const std::vector<Geometry>& holes) {
+        Geometry region = own(GEOSGeom_clone_r(ctx_.get(), boundary.get()));
+        for (const auto& h : holes)
+            region = own(GEOSDifferencePrec_r(ctx_.get(), region.get(), h.get(), polygon_snap_m));
+        const Geometry triangles =
+            own(GEOSConstrainedDelaunayTriangulation_r(ctx_.get(), region.get()));
+        std::vector<Eigen::Vector2d> points;
+        std::map<std::pair<long long, long long>, std::uint32_t> index;
+        std::vector<std::array<std::uint32_t, 3>> out;
+        double covered = 0.0;
+        for (int i = 0, n = GEOSGetNumGeometries_r(ctx_.get(), triangles.get()); i < n; ++i) {
+            const GEOSGeometry* ring = GEOSGetExteriorRing_r(
+                ctx_.get(), GEOSGetGeometryN_r(ctx_.get(), triangles.get(), i));
+            std::array<double, 8> xy{};
+            if (!ring || !GEOSCoordSeq_copyToBuffer_r(
+                             ctx_.get(), GEOSGeom_getCoordSeq_r(ctx_.get(), ring), xy.data(), 0, 0))
+                fail();
+            std::array<std::uint32_t, 3>& tri = out.emplace_back();
+            for (int c = 0; c < 3; ++c) {
+                const Eigen::Vector2d p(xy[std::size_t(2 * c)], xy[std::size_t(2 * c + 1)]);
+                const auto [it, added] = index.emplace(key(p), std::uint32_t(points.size()));
+                if (added) {
+                    const auto original = originals_.find(it->first);
+                    points.push_back(original != originals_.end() ? original->second : p);
+                }
+                tri[std::size_t(c)] = it->second;
+            }
+            const Eigen::Vector2d e1 = points[tri[1]] - points[tri[0]],
+                                  e2 = points[tri[2]] - points[tri[0]];
+            covered += 0.5 * std::abs(e1.x() * e2.y() - e1.y() * e2.x());
+        }
+        // The triangles use the input's points, each within half a grid cell of its snapped one.
+        double perimeter = 0.0;
+        if (GEOSLength_r(ctx_.get(), region.get(), &perimeter) != 1)
+            fail();
+        if (std::abs(covered - area(region)) > 1e-9 * area(region) + perimeter * polygon_snap_m)
+            throw format_error(what_ + ": triangulated area " + std::to_string(covered) +
+                               " m2 differs from the polygon's " + std::to_string(area(region)) +
+                               " m2 in the projection");
+        return {std::move(points), std::move(out)};
     }
 
   private:
-    std::string what_;
-    std::map<std::pair<ClipperLib::cInt, ClipperLib::cInt>, Eigen::Vector2d> originals_;
-};
-
-/// Triangles (indices into the returned points) covering the region bounded by `rings`, which
-/// do not cross or touch (Clipper's strictly simple output): a constrained Delaunay
-/// triangulation of their edges whose faces are kept where they lie inside an odd number of
-/// rings (the nesting walk of CGAL's polygon-triangulation example).
-[[nodiscard]] inline std::pair<std::vector<Eigen::Vector2d>,
-                               std::vector<std::array<std::uint32_t, 3>>>
-triangulate_rings(const std::vector<std::vector<Eigen::Vector2d>>& rings) {
-    using K = CGAL::Exact_predicates_inexact_constructions_kernel;
-    using Vb = CGAL::Triangulation_vertex_base_with_info_2<std::uint32_t, K>;
-    using Fb = CGAL::Constrained_triangulation_face_base_2<
-        K, CGAL::Triangulation_face_base_with_info_2<int, K>>;
-    using Cdt = CGAL::Constrained_Delaunay_triangulation_2<
-        K, CGAL::Triangulation_data_structure_2<Vb, Fb>, CGAL::Exact_predicates_tag>;
-    Cdt cdt;
-    for (const auto& ring : rings)
-        for (std::size_t k = 0; k < ring.size(); ++k)
-            cdt.insert_constraint(K::Point_2(ring[k].x(), ring[k].y()),
-                                  K::Point_2(ring[(k + 1) % ring.size()].x(),
-                                             ring[(k + 1) % ring.size()].y()));
-    std::vector<Eigen::Vector2d> points;
-    for (auto v : cdt.finite_vertex_handles()) {
-        v->info() = std::uint32_t(points.size());
-        points.emplace_back(v->point().x(), v->point().y());
-    }
-    // Nesting level of each face: 0 outside, +1 across each constrained edge.
-    for (auto f : cdt.all_face_handles())
-        f->info() = -1;
-    std::list<Cdt::Edge> border;
-    auto flood = [&](Cdt::Face_handle start, int level) {
-        std::list<Cdt::Face_handle> queue{start};
-        while (!queue.empty()) {
-            const auto f = queue.front();
-            queue.pop_front();
-            if (f->info() != -1)
-                continue;
-            f->info() = level;
-            for (int i = 0; i < 3; ++i) {
-                const auto n = f->neighbor(i);
-                if (n->info() != -1)
-                    continue;
-                if (cdt.is_constrained({f, i}))
-                    border.emplace_back(f, i);
-                else
-                    queue.push_back(n);
-            }
-        }
+    struct ContextDeleter {
+        void operator()(GEOSContextHandle_t c) const { GEOS_finish_r(c); }
     };
-    flood(cdt.infinite_face(), 0);
-    while (!border.empty()) {
-        const auto [f, i] = border.front();
-        border.pop_front();
-        if (f->neighbor(i)->info() == -1)
-            flood(f->neighbor(i), f->info() + 1);
+
+    [[noreturn]] void fail() const {
+        throw format_error(
+            what_ + ": polygon operation failed: " + (error_.empty() ? "GEOS error" : error_));
     }
-    std::vector<std::array<std::uint32_t, 3>> triangles;
-    for (auto f : cdt.finite_face_handles())
-        if (f->info() % 2 == 1)
-            triangles.push_back({f->vertex(0)->info(), f->vertex(1)->info(), f->vertex(2)->info()});
-    return {std::move(points), std::move(triangles)};
-}
+    /// Takes ownership of a GEOS result; null (an exception inside GEOS) becomes format_error.
+    Geometry own(GEOSGeometry* g) const {
+        if (!g)
+            fail();
+        return Geometry(g, Deleter{ctx_.get()});
+    }
+    double area(const Geometry& g) const {
+        double a = 0.0;
+        if (GEOSArea_r(ctx_.get(), g.get(), &a) != 1)
+            fail();
+        return a;
+    }
+    bool empty(const Geometry& g) const { return GEOSisEmpty_r(ctx_.get(), g.get()) == 1; }
+    static std::pair<long long, long long> key(const Eigen::Vector2d& p) {
+        return {std::llround(p.x() / polygon_snap_m), std::llround(p.y() / polygon_snap_m)};
+    }
+
+    std::string what_;
+    std::string error_;
+    std::unique_ptr<std::remove_pointer_t<GEOSContextHandle_t>, ContextDeleter> ctx_;
+    std::map<std::pair<long long, long long>, Eigen::Vector2d> originals_;
+};
 
 } // namespace detail
 
@@ -192,11 +199,12 @@ struct PlanarTriangles {
 };
 
 /// Triangulates `outer` minus the union of `holes` on the plane n.x + offset_m = 0: projects by
-/// dropping the axis of largest |n|, snaps to the polygon_snap_m grid, cleans each loop, takes
-/// the Boolean difference (holes may touch, cross or overlap the boundary and each other) and
-/// triangulates it; vertices are lifted back onto the plane. Holes that cover the whole
-/// boundary leave no triangles. Throws format_error naming `what` (e.g. "plane 12") for a
-/// boundary without area, a loop that crosses itself, or coordinates out of range.
+/// dropping the axis of largest |n|, snaps to the polygon_snap_m grid (duplicate and collinear
+/// vertices and jitter go), takes the Boolean difference (holes may touch, cross or overlap
+/// the boundary and each other) and triangulates it; vertices are lifted back onto the plane.
+/// Holes that cover the whole boundary leave no triangles. Throws format_error naming `what`
+/// (e.g. "plane 12") for a boundary without area, a loop that crosses itself, or coordinates
+/// out of range.
 [[nodiscard]] inline PlanarTriangles
 triangulate_planar(const std::vector<Eigen::Vector3d>& outer,
                    const std::vector<std::vector<Eigen::Vector3d>>& holes,
@@ -209,37 +217,22 @@ triangulate_planar(const std::vector<Eigen::Vector3d>& outer,
     if (!normal.allFinite() || std::abs(normal[drop]) < 1e-12)
         throw format_error(what + ": plane normal is zero");
     const int ax = (drop + 1) % 3, ay = (drop + 2) % 3;
-    detail::SnappedLoops grid(what);
-    auto snap = [&](const std::vector<Eigen::Vector3d>& loop) {
+    detail::PlanarRegion plane(what);
+    auto enclosed = [&](const std::vector<Eigen::Vector3d>& loop) {
         std::vector<Eigen::Vector2d> flat;
-        flat.reserve(loop.size());
         for (const auto& p : loop)
             flat.emplace_back(p[ax], p[ay]);
-        return grid.snap(flat);
+        return plane.enclosed(flat);
     };
-    const ClipperLib::Path boundary = snap(outer);
-    if (boundary.empty())
+    auto boundary = enclosed(outer);
+    if (!boundary)
         throw format_error(what + ": degenerate polygon (zero area)");
-    ClipperLib::Paths cut;
+    std::vector<detail::PlanarRegion::Geometry> cut;
     for (const auto& h : holes)
-        if (ClipperLib::Path p = snap(h); !p.empty())
-            cut.push_back(std::move(p));
-    ClipperLib::Clipper clipper;
-    clipper.StrictlySimple(true);
-    clipper.AddPath(boundary, ClipperLib::ptSubject, true);
-    clipper.AddPaths(cut, ClipperLib::ptClip, true);
-    ClipperLib::Paths region;
-    clipper.Execute(ClipperLib::ctDifference, region, ClipperLib::pftNonZero,
-                    ClipperLib::pftNonZero);
-    std::vector<std::vector<Eigen::Vector2d>> rings;
-    double expected = 0.0; // in grid cells
-    for (const auto& ring : region) {
-        expected += ClipperLib::Area(ring);
-        auto& r = rings.emplace_back();
-        for (const auto& q : ring)
-            r.push_back(grid.point(q));
-    }
-    auto [points, triangles] = detail::triangulate_rings(rings);
+        if (h.size() >= 3)
+            if (auto g = enclosed(h))
+                cut.push_back(std::move(g));
+    auto [points, triangles] = plane.triangulate_difference(boundary, cut);
     PlanarTriangles result;
     for (const auto& q : points) {
         Eigen::Vector3d p;
@@ -248,25 +241,12 @@ triangulate_planar(const std::vector<Eigen::Vector3d>& outer,
         p[drop] = -(offset_m + normal[ax] * q.x() + normal[ay] * q.y()) / normal[drop];
         result.vertices.push_back(p);
     }
-    double got = 0.0;
     for (auto& t : triangles) {
-        const Eigen::Vector2d e1 = points[t[1]] - points[t[0]], e2 = points[t[2]] - points[t[0]];
-        got += 0.5 * std::abs(e1.x() * e2.y() - e1.y() * e2.x());
         const Eigen::Vector3d& a = result.vertices[t[0]];
         if ((result.vertices[t[1]] - a).cross(result.vertices[t[2]] - a).dot(normal) < 0)
             std::swap(t[1], t[2]);
     }
     result.triangles = std::move(triangles);
-    // The triangles cover the region up to the input points' distance from their grid points.
-    expected *= polygon_snap_m * polygon_snap_m;
-    double perimeter = 0.0;
-    for (const auto& r : rings)
-        for (std::size_t k = 0; k < r.size(); ++k)
-            perimeter += (r[(k + 1) % r.size()] - r[k]).norm();
-    if (std::abs(got - std::abs(expected)) > 1e-9 * std::abs(expected) + perimeter * polygon_snap_m)
-        throw format_error(what + ": triangulated area " + std::to_string(got) +
-                           " m2 differs from the polygon's " + std::to_string(std::abs(expected)) +
-                           " m2 in the projection");
     return result;
 }
 
