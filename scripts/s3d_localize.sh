@@ -1,0 +1,47 @@
+#!/usr/bin/env bash
+# Localization on the real Structured3D apartment (models/README.md, "Real scene"): queries
+# cropped from the dataset's own photoreal panoramas, and from our renders of the same scene at
+# the same poses (same crops, our RGB renderer), scored with `spvloc eval` (no refinement).
+# The gap between the two is the appearance gap; the second against the held-out set is the
+# layout gap. Measuring only: the scene is never trained on nor committed; skips when absent.
+#   scripts/s3d_localize.sh MODEL [OUT=s3d_eval] [SCENE=../shared/data/structured3d/scene_03262]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+if [[ $# -lt 1 ]]; then
+  echo "usage: scripts/s3d_localize.sh MODEL [OUT] [SCENE]" >&2
+  exit 2
+fi
+model=$1 out=${2:-s3d_eval} scene=${3:-../shared/data/structured3d/scene_03262}
+spvloc=build/bin/spvloc
+if [[ ! -f "$scene/annotation_3d.json" ]]; then
+  echo "skipped: $scene is absent (the Structured3D scene is never committed)"
+  exit 0
+fi
+name=$(basename "$scene")
+ours="$out/ours/$name"
+# Our renders: the scene's annotation and capture points, RGB panoramas from our renderer
+# (no furniture in the annotation, so full = empty).
+for cam in "$scene"/2D_rendering/*/panorama/camera_xyz.txt; do
+  pano=$(basename "$(dirname "$(dirname "$cam")")")
+  dir="$ours/2D_rendering/$pano/panorama"
+  [[ -f "$dir/empty/rgb_rawlight.png" ]] && continue
+  mkdir -p "$dir/full" "$dir/empty"
+  cp "$scene/annotation_3d.json" "$ours/"
+  cp "$cam" "$dir/"
+  at=$(awk '{printf "%.6f,%.6f,%.6f", $1 / 1000, $2 / 1000, $3 / 1000}' "$cam")
+  "$spvloc" render "$ours" --at "$at" --kind rgb --size 512x1024 --out "$dir/full/rgb_rawlight.png" >/dev/null
+  cp "$dir/full/rgb_rawlight.png" "$dir/empty/rgb_rawlight.png"
+done
+# The same crops (same seed and panoramas) from each; FoV 90, pitch/roll ±10 as the README's
+# protocol, 5 poses per panorama, furnished and empty.
+for kind in photoreal ours; do
+  src=$scene
+  [[ $kind == ours ]] && src=$ours
+  set_dir="$out/testset_$kind"
+  [[ -f "$set_dir/testset.csv" ]] ||
+    "$spvloc" testset "$src" --out "$set_dir" --fov 90 --pitch-range 10 --roll-range 10 \
+      --per-pano 5 --furniture both --seed 1 >/dev/null
+  echo "== $kind"
+  "$spvloc" eval --testset "$set_dir" --model "$model" --refine 0 --json "$out/eval_$kind.json" |
+    grep -E '^(6D|rooms:|chance)'
+done
