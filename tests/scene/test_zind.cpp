@@ -30,9 +30,13 @@ TEST_SUITE("scene") {
         REQUIRE(floors == std::vector<std::string>{"floor_01", "floor_02"});
         const ZindFloor f = convert_zind_floor(doc, "zind_data.json", "floor_01");
         const Scene& s = f.scene;
-        // A and B share an opening and are fused; C is its own room.
+        // A and B are one complete room (ZInD's grouping, although their openings were
+        // annotated 12 cm apart); C is its own room. Types follow the labels.
         REQUIRE(s.rooms.size() == 2);
-        CHECK(s.rooms[0].type == "office");
+        CHECK(s.rooms[0].type == "living room");
+        CHECK(s.rooms[1].type == "bedroom");
+        CHECK(convert_zind_floor(doc, "zind_data.json", "floor_02").scene.rooms[0].type ==
+              "store room");
         double area = 0;
         for (std::size_t r = 0; r < s.rooms.size(); ++r)
             area += room_floor_area_m2(s, int(r));
@@ -43,8 +47,10 @@ TEST_SUITE("scene") {
         for (const auto& p : s.polygons)
             for (int fill : p.hole_fill)
                 open_holes += fill < 0;
-        CHECK(doors == 1);
+        CHECK(doors == 1); // annotated from A and from C: one door with a face in each
         CHECK(windows == 1);
+        for (const auto& o : s.openings)
+            CHECK(o.polygon_indices.size() == (o.semantic == SemanticClass::door ? 2u : 1u));
         CHECK(open_holes == 2); // the opening, cut into both partial rooms' walls
         // Ceiling height 1.8 units x 1.5 m; pano 0 at global (1, 1) -> mirrored x.
         CHECK(scene_bounds(s).max_m.z() == doctest::Approx(2.7));
@@ -90,6 +96,71 @@ TEST_SUITE("scene") {
         doc["scale_meters_per_coordinate"]["floor_02"] = nullptr;
         CHECK_THROWS_AS((void)convert_zind_floor(doc, "tour.json", "floor_02"),
                         spvloc::format_error);
+    }
+
+    TEST_CASE("scene/zind: what our reader would reject is refused, naming the field") {
+        const std::string pano3 = "merger.floor_01.complete_room_1.partial_room_2.pano_3";
+        auto refused = [](const nlohmann::json& doc, const std::string& floor) {
+            try {
+                (void)convert_zind_floor(doc, "tour.json", floor);
+            } catch (const spvloc::format_error& e) {
+                return std::string(e.what());
+            }
+            return std::string("nothing thrown");
+        };
+        for (double bad : {0.0, -1.5, 1e300}) {
+            CAPTURE(bad);
+            auto doc = tour_json();
+            doc["scale_meters_per_coordinate"]["floor_01"] = bad;
+            CHECK(refused(doc, "floor_01")
+                      .find("tour.json: field 'scale_meters_per_coordinate."
+                            "floor_01': scale") != std::string::npos);
+            doc = tour_json();
+            doc["merger"]["floor_01"]["complete_room_1"]["partial_room_2"]["pano_3"]
+               ["floor_plan_transformation"]["scale"] = bad;
+            CHECK(refused(doc, "floor_01").find(pano3 + ".floor_plan_transformation.scale") !=
+                  std::string::npos);
+        }
+        auto vertices = [](nlohmann::json& doc) -> nlohmann::json& {
+            return doc["merger"]["floor_01"]["complete_room_1"]["partial_room_2"]["pano_3"]
+                      ["layout_raw"]["vertices"];
+        };
+        auto doc = tour_json();
+        vertices(doc).insert(vertices(doc).begin() + 1, vertices(doc)[1]);
+        CHECK(refused(doc, "floor_01").find(pano3 + ".layout_raw.vertices[2]': duplicate vertex") !=
+              std::string::npos);
+        doc = tour_json();
+        std::swap(vertices(doc)[1], vertices(doc)[2]); // a bow tie
+        CHECK(refused(doc, "floor_01")
+                  .find(pano3 + ".layout_raw.vertices': layout: self-intersecting") !=
+              std::string::npos);
+        doc = tour_json();
+        doc["merger"]["floor_01"]["complete_room_1"]["partial_room_2"]["pano_3"]["ceiling_height"] =
+            -0.5;
+        CHECK(refused(doc, "floor_01").find(pano3 + ".ceiling_height': ceiling at or below") !=
+              std::string::npos);
+        doc = tour_json();
+        doc["merger"]["floor_02"]["complete_room_0"]["partial_room_0"]["pano_0"]["is_primary"] =
+            false;
+        CHECK(refused(doc, "floor_02").find("merger.floor_02': has no primary panorama") !=
+              std::string::npos);
+        doc = tour_json();
+        doc["merger"] = nlohmann::json::object();
+        CHECK_THROWS_WITH_AS((void)zind_floor_names(doc, "tour.json"),
+                             doctest::Contains("field 'merger': has no floors"),
+                             spvloc::format_error);
+    }
+
+    TEST_CASE("scene/zind: room labels map to Structured3D room types") {
+        CHECK(s3d_room_type("Primary Bedroom") == "bedroom");
+        CHECK(s3d_room_type("half bath") == "bathroom");
+        CHECK(s3d_room_type("bedroom closet") == "store room");
+        CHECK(s3d_room_type("hallway") == "corridor");
+        CHECK(s3d_room_type("family room") == "living room");
+        CHECK(s3d_room_type("dining room") == "dining room");
+        CHECK(s3d_room_type("laundry") == "laundry room");
+        CHECK(s3d_room_type("room") == "undefined");
+        CHECK(s3d_room_type("") == "undefined");
     }
 
     TEST_CASE("scene/zind: an image path outside the tour folder is refused, naming the field") {

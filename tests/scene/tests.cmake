@@ -16,6 +16,10 @@ if(SPVLOC_BUILD_TOOLS)
     COMMAND $<TARGET_FILE:spvloc_cli> info ${scene_cli_out}/zind/scene_00010 --json)
   set_tests_properties(scene_cli_info_zind PROPERTIES DEPENDS scene_cli_convert_zind
     PASS_REGULAR_EXPRESSION "\"doors\": 1,.*\"floor_area_m2\": 31.5[0-9]*,.*\"panoramas\": 4,.*\"rooms\": 2,.*\"windows\": 1")
+  add_test(NAME scene_cli_info_zind_panoramas
+    COMMAND $<TARGET_FILE:spvloc_cli> info ${scene_cli_out}/zind/scene_00010)
+  set_tests_properties(scene_cli_info_zind_panoramas PROPERTIES DEPENDS scene_cli_convert_zind
+    PASS_REGULAR_EXPRESSION "room 0 \\(living room\\).*room 1 \\(bedroom\\).*panorama floor_01_partial_room_00_pano_1 at \\([-0-9.]+, [-0-9.]+, 1.50\\) m: room 0.*panorama floor_01_partial_room_02_pano_3 at [^\n]*: room 1")
   add_test(NAME scene_cli_info_bad_input
     COMMAND $<TARGET_FILE:spvloc_cli> info ${SPVLOC_TEST_DATA_DIR}/scene/make_two_rooms.py)
   set_tests_properties(scene_cli_info_bad_input PROPERTIES

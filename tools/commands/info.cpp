@@ -15,7 +15,7 @@ namespace {
 const spvloc::cli::Registrar registrar{
     "info",
     {"info SCENE [--json]",
-     "rooms, floor area, planes, doors/windows, panoramas",
+     "rooms, floor area, planes, doors/windows, panoramas and the room each lies in",
      {"json", "help"},
      [](const spvloc::cli::Args& args) {
          using namespace spvloc::scene;
@@ -40,6 +40,16 @@ const spvloc::cli::Registrar registrar{
                               {"planes", scene.rooms[r].polygon_indices.size()},
                               {"floor_vertices", scene.rooms[r].floor_xy.size()}});
          }
+         // Which room each panorama lies in (by its floor outline; null: outside every room).
+         nlohmann::json panoramas = nlohmann::json::array();
+         for (const auto& p : scene.panoramas) {
+             const int r = room_at(scene, p.position_m.x(), p.position_m.y());
+             panoramas.push_back(
+                 {{"id", p.id},
+                  {"position_m", {p.position_m.x(), p.position_m.y(), p.position_m.z()}},
+                  {"room",
+                   r < 0 ? nlohmann::json() : nlohmann::json(scene.rooms[std::size_t(r)].id)}});
+         }
          const std::size_t triangles = home_mesh(scene, MeshKind::clipped).triangles.size();
          const Bounds b = scene_bounds(scene);
          if (args.flag("json")) {
@@ -53,6 +63,7 @@ const spvloc::cli::Registrar registrar{
                                 {"open_passages", passages / 2},
                                 {"objects", scene.objects.size()},
                                 {"room_list", rooms},
+                                {"panorama_list", panoramas},
                                 {"warnings", scene.warnings}};
              if (!b.empty())
                  out["bounds_m"] = {{b.min_m.x(), b.min_m.y(), b.min_m.z()},
@@ -68,6 +79,13 @@ const spvloc::cli::Registrar registrar{
              std::printf("  room %d (%s): %.2f m2\n", room["id"].get<int>(),
                          room["type"].get<std::string>().c_str(),
                          room["floor_area_m2"].get<double>());
+         for (const auto& p : panoramas)
+             std::printf("  panorama %s at (%.2f, %.2f, %.2f) m: %s\n",
+                         p["id"].get<std::string>().c_str(), p["position_m"][0].get<double>(),
+                         p["position_m"][1].get<double>(), p["position_m"][2].get<double>(),
+                         p["room"].is_null()
+                             ? "outside every room"
+                             : ("room " + std::to_string(p["room"].get<int>())).c_str());
          for (const auto& w : scene.warnings)
              std::fprintf(stderr, "warning: %s\n", w.c_str());
          return 0;

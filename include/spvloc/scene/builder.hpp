@@ -160,6 +160,16 @@ class SceneBuilder {
         return index;
     }
 
+    /// Another face of opening `opening` (an index into scene().openings): a door seen from the
+    /// next room lies on that room's wall, but it is one door, counted once.
+    int add_opening_face(int opening, std::vector<Eigen::Vector3d> loop,
+                         const Eigen::Vector3d& normal) {
+        Opening& o = scene_.openings.at(std::size_t(opening));
+        const int index = add_polygon(o.semantic, std::move(loop), normal);
+        o.polygon_indices.push_back(index);
+        return index;
+    }
+
     /// Adds a room over the given polygons; its floor_xy is the outline of its first floor.
     int add_room(int id, std::string type, std::vector<int> polygon_indices) {
         Room room;

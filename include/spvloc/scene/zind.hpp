@@ -4,11 +4,11 @@
 #pragma once
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdint>
 #include <filesystem>
 #include <map>
-#include <numeric>
 #include <string>
 #include <utility>
 #include <vector>
@@ -22,6 +22,7 @@
 #include <spvloc/scene/builder.hpp>
 #include <spvloc/scene/s3d.hpp>
 #include <spvloc/scene/scene.hpp>
+#include <spvloc/scene/triangulate.hpp>
 
 namespace spvloc::scene {
 
@@ -49,6 +50,43 @@ struct ZindFloor {
                         [](const std::filesystem::path& c) { return c == ".."; });
 }
 
+/// The Structured3D room type of a ZInD room label ("primary bedroom" -> "bedroom", "half
+/// bath" -> "bathroom", "hallway" -> "corridor", ...); "undefined" for labels it does not know.
+/// The first matching keyword wins, so "bedroom closet" is a store room.
+[[nodiscard]] inline std::string s3d_room_type(std::string label) {
+    std::transform(label.begin(), label.end(), label.begin(),
+                   [](unsigned char c) { return char(std::tolower(c)); });
+    static const std::vector<std::pair<std::vector<const char*>, const char*>> keywords{
+        {{"closet", "storage", "pantry", "wardrobe"}, "store room"},
+        {{"bath", "toilet", "powder", "shower", "restroom", "wc"}, "bathroom"},
+        {{"bed", "nursery", "guest"}, "bedroom"},
+        {{"kitchen"}, "kitchen"},
+        {{"dining"}, "dining room"},
+        {{"laundry", "utility", "mechanical"}, "laundry room"},
+        {{"hall", "corridor", "entry", "foyer", "stair", "mudroom", "vestibule"}, "corridor"},
+        {{"office"}, "office"},
+        {{"study", "den", "library"}, "study"},
+        {{"garage"}, "garage"},
+        {{"basement", "cellar"}, "basement"},
+        {{"balcony", "porch", "patio", "deck", "terrace"}, "balcony"},
+        {{"garden", "yard"}, "garden"},
+        {{"living", "family", "great room", "sunroom", "loft", "recreation", "media", "game"},
+         "living room"}};
+    for (const auto& [words, type] : keywords)
+        for (const char* w : words)
+            if (label.find(w) != std::string::npos)
+                return type;
+    return "undefined";
+}
+
+/// ZInD scales (scale_meters_per_coordinate, floor_plan_transformation.scale) accepted: finite,
+/// positive and far from 0 and infinity, so that every converted coordinate is a sane length.
+inline constexpr double zind_min_scale = 1e-6, zind_max_scale = 1e6;
+
+/// Doors of two rooms whose midpoints lie this close (wall thickness and annotation error),
+/// on parallel walls and of similar width, are one door seen from both sides.
+inline constexpr double zind_same_door_m = 0.5;
+
 /// The floor names of a tour (keys of `merger`), sorted.
 [[nodiscard]] inline std::vector<std::string> zind_floor_names(const nlohmann::json& doc,
                                                                const std::string& path) {
@@ -56,6 +94,8 @@ struct ZindFloor {
     const nlohmann::json& merger = r.get(doc, "merger", "");
     if (!merger.is_object())
         r.fail("merger", "expected an object of floors");
+    if (merger.empty())
+        r.fail("merger", "has no floors");
     std::vector<std::string> names;
     for (const auto& [key, value] : merger.items())
         names.push_back(key);
@@ -66,11 +106,16 @@ struct ZindFloor {
 /// Converts floor `floor_name` of a zind_data.json document (reference section 9):
 /// coordinates scaled by scale_meters_per_coordinate x floor_plan_transformation.scale,
 /// rotated and translated by floor_plan_transformation, x mirrored; primary panoramas'
-/// layout_raw outlines extruded from 0 to ceiling_height as rooms (type "office"); doors and
-/// windows become rectangles cut out of the wall they lie on and filled by their own polygon;
-/// `openings` become open holes, and rooms sharing an opening are fused into one room.
-/// Every panorama (primary or not) gives a Panorama at (x, y, camera_height).
-/// Deviation: no global bounding box ("bb") planes are added.
+/// layout_raw outlines extruded from 0 to ceiling_height as partial rooms; doors and windows
+/// become rectangles cut out of the wall they lie on and filled by their own polygon
+/// (a door annotated from both rooms it joins is one door with a face in each);
+/// `openings` become open holes. Rooms are ZInD's own grouping: the partial rooms of one
+/// complete_room are one room (an open-plan area), typed by s3d_room_type of its primary
+/// panoramas' most frequent label. ZInD has no floor height: every floor lies at z = 0,
+/// camera_height below its cameras. Every panorama (primary or not) gives a Panorama at
+/// (x, y, camera_height). Refused with format_error naming the field: a scale outside
+/// [zind_min_scale, zind_max_scale], a duplicate or self-intersecting layout, a ceiling at or
+/// below the floor, a floor without rooms. Deviation: no global bounding box ("bb") planes.
 [[nodiscard]] inline ZindFloor convert_zind_floor(const nlohmann::json& doc,
                                                   const std::string& path,
                                                   const std::string& floor_name) {
@@ -80,7 +125,15 @@ struct ZindFloor {
     const json& scale_v = r.get(scales, floor_name, "scale_meters_per_coordinate");
     if (scale_v.is_null())
         r.fail("scale_meters_per_coordinate." + floor_name, "is null (floor has no scale)");
-    const double m_per_unit = r.number(scale_v, "scale_meters_per_coordinate." + floor_name);
+    auto scale = [&](const nlohmann::json& v, const std::string& where) {
+        const double x = r.number(v, where);
+        if (!(x >= zind_min_scale && x <= zind_max_scale))
+            r.fail(where, "scale " + std::to_string(x) + " outside [" +
+                              std::to_string(zind_min_scale) + ", " +
+                              std::to_string(zind_max_scale) + "]");
+        return x;
+    };
+    const double m_per_unit = scale(scale_v, "scale_meters_per_coordinate." + floor_name);
     const json& floor = r.get(r.get(doc, "merger", ""), floor_name, "merger");
 
     struct Triplet {
@@ -92,6 +145,7 @@ struct ZindFloor {
         double height_m = 0;
         std::vector<Triplet> doors, windows, openings;
         std::string label;
+        std::string complete_room; ///< ZInD's grouping
     };
     std::vector<PartialRoom> partials;
     ZindFloor out;
@@ -105,7 +159,7 @@ struct ZindFloor {
                 const json& fpt = r.get(pano, "floor_plan_transformation", where);
                 const std::string fw = where + ".floor_plan_transformation";
                 const double rot_deg = r.number(r.get(fpt, "rotation", fw), fw + ".rotation");
-                const double s = r.number(r.get(fpt, "scale", fw), fw + ".scale");
+                const double s = scale(r.get(fpt, "scale", fw), fw + ".scale");
                 const json& tj = r.get(fpt, "translation", fw);
                 if (!tj.is_array() || tj.size() != 2)
                     r.fail(fw + ".translation", "expected 2 numbers");
@@ -141,6 +195,7 @@ struct ZindFloor {
                 if (!primary)
                     continue;
                 PartialRoom room;
+                room.complete_room = complete_name;
                 room.height_m =
                     r.number(r.get(pano, "ceiling_height", where), where + ".ceiling_height") *
                     z_scale;
@@ -158,6 +213,21 @@ struct ZindFloor {
                 }
                 if (room.outline.size() < 3)
                     r.fail(lw + ".vertices", "a room needs at least 3 vertices");
+                if (room.height_m < 0.05)
+                    r.fail(where + ".ceiling_height", "ceiling at or below the floor");
+                for (std::size_t k = 0; k < room.outline.size(); ++k)
+                    if ((room.outline[k] - room.outline[(k + 1) % room.outline.size()]).norm() <
+                        1e-3)
+                        r.fail(s3d_detail::at(lw + ".vertices", (k + 1) % room.outline.size()),
+                               "duplicate vertex (within 1 mm of the previous one)");
+                std::vector<Eigen::Vector3d> floor3;
+                for (const auto& v : room.outline)
+                    floor3.emplace_back(v.x(), v.y(), 0.0);
+                try {
+                    (void)triangulate_planar(floor3, {}, {0, 0, 1}, 0.0, "layout");
+                } catch (const format_error& e) {
+                    r.fail(lw + ".vertices", e.what());
+                }
                 for (const char* kind : {"doors", "windows", "openings"}) {
                     if (!layout.contains(kind))
                         continue;
@@ -188,26 +258,27 @@ struct ZindFloor {
         }
     }
 
-    // Fuse partial rooms that share an opening (midpoints within 10 cm).
-    std::vector<int> parent(partials.size());
-    std::iota(parent.begin(), parent.end(), 0);
-    auto root = [&](int v) {
-        while (parent[std::size_t(v)] != v)
-            v = parent[std::size_t(v)];
-        return v;
-    };
-    for (std::size_t a = 0; a < partials.size(); ++a)
-        for (std::size_t b = a + 1; b < partials.size(); ++b)
-            for (const auto& oa : partials[a].openings)
-                for (const auto& ob : partials[b].openings)
-                    if ((0.5 * (oa.a + oa.b) - 0.5 * (ob.a + ob.b)).norm() < 0.1)
-                        parent[std::size_t(root(int(b)))] = root(int(a));
+    if (partials.empty())
+        r.fail("merger." + floor_name, "has no primary panorama with a layout_raw (no rooms)");
+    // ZInD's grouping: one room per complete room, in order of appearance.
+    std::map<std::string, int> room_of_complete;
+    for (const auto& room : partials)
+        room_of_complete.emplace(room.complete_room, int(room_of_complete.size()));
 
     SceneBuilder builder;
-    std::map<int, std::vector<int>> fused; // root -> polygons
-    std::map<int, int> fused_order;
+    std::vector<std::vector<int>> room_polygons(room_of_complete.size());
+    std::vector<std::map<std::string, int>> room_labels(room_of_complete.size());
+    struct PlacedDoor {
+        int opening, room;
+        Eigen::Vector2d mid, direction;
+        double width;
+        bool matched = false;
+    };
+    std::vector<PlacedDoor> placed;
     for (std::size_t k = 0; k < partials.size(); ++k) {
         PartialRoom& room = partials[k];
+        const int room_index = room_of_complete.at(room.complete_room);
+        ++room_labels[std::size_t(room_index)][room.label];
         if (signed_area_2d(room.outline) < 0)
             std::reverse(room.outline.begin(), room.outline.end());
         const std::size_t n = room.outline.size();
@@ -237,9 +308,27 @@ struct ZindFloor {
                 if (s1 - s0 < 0.05 || z1 - z0 < 0.05)
                     return;
                 auto loop = vertical_rectangle(a + d * s0, a + d * s1, z0, z1);
-                const int fill = semantic == SemanticClass::void_
-                                     ? -1
-                                     : builder.add_opening(semantic, loop, left_normal(a, b));
+                int fill = -1;
+                if (semantic == SemanticClass::window) {
+                    fill = builder.add_opening(semantic, loop, left_normal(a, b));
+                } else if (semantic == SemanticClass::door) {
+                    const Eigen::Vector2d mid = a + d * (0.5 * (s0 + s1));
+                    auto same =
+                        std::find_if(placed.begin(), placed.end(), [&](const PlacedDoor& o) {
+                            return !o.matched && o.room != room_index &&
+                                   (o.mid - mid).norm() < zind_same_door_m &&
+                                   std::abs(o.width - (s1 - s0)) < zind_same_door_m &&
+                                   std::abs(o.direction.dot(d)) > 0.95;
+                        });
+                    if (same != placed.end()) {
+                        same->matched = true;
+                        fill = builder.add_opening_face(same->opening, loop, left_normal(a, b));
+                    } else {
+                        fill = builder.add_opening(semantic, loop, left_normal(a, b));
+                        placed.push_back({int(builder.scene().openings.size()) - 1, room_index, mid,
+                                          d, s1 - s0});
+                    }
+                }
                 holes[e].push_back({std::move(loop), fill});
                 return;
             }
@@ -257,15 +346,21 @@ struct ZindFloor {
         for (std::size_t e = 0; e < n; ++e)
             polys.push_back(builder.add_wall(room.outline[e], room.outline[(e + 1) % n],
                                              room.height_m, holes[e]));
-        const int rt = root(int(k));
-        fused_order.emplace(rt, int(fused_order.size()));
-        auto& list = fused[rt];
+        auto& list = room_polygons[std::size_t(room_index)];
         list.insert(list.end(), polys.begin(), polys.end());
     }
-    std::vector<std::pair<int, int>> order(fused_order.begin(), fused_order.end());
-    std::sort(order.begin(), order.end(), [](auto x, auto y) { return x.second < y.second; });
-    for (const auto& [rt, index] : order)
-        builder.add_room(index, "office", fused[rt]);
+    for (std::size_t i = 0; i < room_polygons.size(); ++i) {
+        // The most frequent label of the complete room's primary panoramas (ties: the first).
+        std::string label;
+        int count = 0;
+        for (const auto& room : partials)
+            if (room_of_complete.at(room.complete_room) == int(i) &&
+                room_labels[i].at(room.label) > count) {
+                label = room.label;
+                count = room_labels[i].at(room.label);
+            }
+        builder.add_room(int(i), s3d_room_type(label), room_polygons[i]);
+    }
     Scene& scene = builder.scene();
     scene.panoramas = out.scene.panoramas;
     out.scene = builder.take();
