@@ -46,3 +46,4 @@ train:
   ranking_weight: 0.5         # InfoNCE over each query's panoramas (max-anchor logits)
   ranking_temperature: 1.0
   mask_pairs_per_query: 2     # viewport-mask loss on 2 of the 5 pairs per query (1.35x faster steps)
+  photo_augment: true         # vignetting, sensor noise, white balance, tone curve, JPEG after the reference's

@@ -119,10 +119,17 @@ def sampler_options(data: DataConfig, query_size: int, pano_size=(128, 256), tra
 class QueryAugmentation:
     """The reference's query augmentation, applied per image of a batch (section 5):
     ColorJitter brightness 0.5, contrast 0.3, saturation 0.3 (each p = 0.33), then
-    GaussianBlur k = 3, σ ∈ [0.1, 2] (p = 0.2). Uses torch's global RNG."""
+    GaussianBlur k = 3, σ ∈ [0.1, 2] (p = 0.2). Uses torch's global RNG.
 
-    def __init__(self, enabled: bool = True):
+    `photo` adds a camera's pipeline after it (beyond the reference, docs/training.md), each
+    step with p = 0.3: lens vignetting (radial falloff, up to 40 % at the corners), sensor noise
+    (shot noise ∝ sqrt(intensity) plus read noise, σ up to 0.03), white balance (channel gains
+    0.85-1.15), tone curve (γ 0.7-1.4) and JPEG compression (quality 30-90). Renders are clean
+    where photos are not: the photoreal Structured3D crops score half of our renders."""
+
+    def __init__(self, enabled: bool = True, photo: bool = False):
         self.enabled = enabled
+        self.photo = photo
         self.transform = T.Compose([
             T.RandomApply([T.ColorJitter(brightness=0.5)], p=0.33),
             T.RandomApply([T.ColorJitter(contrast=0.3)], p=0.33),
@@ -130,11 +137,41 @@ class QueryAugmentation:
             T.RandomApply([T.GaussianBlur(kernel_size=3, sigma=(0.1, 2.0))], p=0.2),
         ])
 
+    @staticmethod
+    def _uniform(lo: float, hi: float) -> float:
+        return lo + (hi - lo) * float(torch.rand(()))
+
+    def camera(self, im: torch.Tensor) -> torch.Tensor:
+        """The photo pipeline on one (3, H, W) image in [0, 1]."""
+        p = 0.3
+        if float(torch.rand(())) < p:  # vignetting: 1 - v r^2, r = 1 at the corners
+            h, w = im.shape[-2:]
+            y = torch.linspace(-1.0, 1.0, h).view(h, 1)
+            x = torch.linspace(-1.0, 1.0, w).view(1, w)
+            im = im * (1.0 - self._uniform(0.0, 0.4) * (x * x + y * y) / 2.0)
+        if float(torch.rand(())) < p:  # shot + read noise
+            shot, read = self._uniform(0.0, 0.03), self._uniform(0.0, 0.01)
+            im = im + torch.randn_like(im) * (shot * im.clamp(min=0).sqrt() + read)
+        if float(torch.rand(())) < p:  # white balance
+            im = im * torch.empty(3, 1, 1).uniform_(0.85, 1.15)
+        if float(torch.rand(())) < p:  # tone curve
+            im = im.clamp(0.0, 1.0).pow(self._uniform(0.7, 1.4))
+        im = im.clamp(0.0, 1.0)
+        if float(torch.rand(())) < p:  # JPEG
+            quality = int(self._uniform(30.0, 90.0))
+            u8 = (im * 255.0).round().to(torch.uint8)
+            jpeg = torchvision.io.encode_jpeg(u8, quality=quality)
+            im = torchvision.io.decode_jpeg(jpeg).float().div(255.0)
+        return im
+
     def __call__(self, images: torch.Tensor) -> torch.Tensor:
         """images: (B, 3, H, W) float in [0, 1]."""
         if not self.enabled:
             return images
-        return torch.stack([self.transform(im) for im in images])
+        out = [self.transform(im) for im in images]
+        if self.photo:
+            out = [self.camera(im) for im in out]
+        return torch.stack(out)
 
 
 def normalise_query(images: torch.Tensor) -> torch.Tensor:
@@ -209,13 +246,13 @@ class OnlineBatches:
     resumed run sees the same data as an uninterrupted one."""
 
     def __init__(self, data: DataConfig, query_size: int, batch_size: int, seed: int,
-                 augment: bool = True, pano_size=(128, 256)):
+                 augment: bool = True, pano_size=(128, 256), photo_augment: bool = False):
         self.sp = import_binding()
         self.data = data
         self.batch_size = batch_size
         self.seed = seed
         self.options = sampler_options(data, query_size, pano_size, train=True)
-        self.augment = QueryAugmentation(augment)
+        self.augment = QueryAugmentation(augment, photo_augment)
         if data.queries_per_home < 1 or batch_size % data.queries_per_home:
             raise ValueError(f"data.queries_per_home {data.queries_per_home} must divide "
                              f"train.batch_size {batch_size}")

@@ -67,6 +67,8 @@ DEFAULTS = {
         # reference); the full-resolution decoder is the costliest part of a mini step. The
         # pairs rotate with the step, so every reference slot is supervised in turn.
         "mask_pairs_per_query": 0,
+        # The camera-pipeline query augmentation after the reference's (QueryAugmentation).
+        "photo_augment": False,
     },
 }
 
@@ -458,7 +460,8 @@ def train(cfg: dict, out: str, resume: bool = False, init: str | None = None) ->
         log.line(f"config: {json.dumps(cfg)}" + (f" (initialised from {init})" if init else ""))
 
     batches = data_mod.OnlineBatches(dcfg, query_size, int(tc["batch_size"]), int(cfg["seed"]),
-                                     augment=bool(tc["augment"]))
+                                     augment=bool(tc["augment"]),
+                                     photo_augment=bool(tc["photo_augment"]))
     t_val = time.time()
     val_homes = cached_validation_set(os.path.join(out, "val_set.pt"), dcfg, query_size,
                                       int(cfg["seed"]))

@@ -148,3 +148,33 @@ def test_better_prefers_recall_then_error():
     assert train_mod.better(a, None)
     c = {"recall_1m": 0.5, "median_t_all_m": 1.0}
     assert train_mod.better(c, a)
+
+
+def test_photo_augmentation_is_a_camera_pipeline_in_range():
+    torch.manual_seed(2)
+    x = torch.rand(40, 3, 16, 16) * 0.8 + 0.1
+    plain = data_mod.QueryAugmentation(True)
+    photo = data_mod.QueryAugmentation(True, photo=True)
+    torch.manual_seed(3)
+    a = plain(x)
+    torch.manual_seed(3)
+    b = photo(x)
+    assert b.shape == x.shape and b.dtype == x.dtype
+    assert float(b.min()) >= 0.0 and float(b.max()) <= 1.0
+    assert not torch.equal(a, b)
+    # P(no camera step) = 0.7^5 ~ 0.17: most images change beyond the reference's transform.
+    torch.manual_seed(4)
+    changed = sum(not torch.allclose(im, photo.camera(im)) for im in x)
+    assert 25 < changed < 40
+    assert torch.equal(data_mod.QueryAugmentation(False, photo=True)(x), x)
+
+
+def test_photo_augmentation_vignetting_darkens_the_corners():
+    aug = data_mod.QueryAugmentation(True, photo=True)
+    torch.manual_seed(0)
+    im = torch.full((3, 32, 32), 0.5)
+    darker = 0
+    for _ in range(30):
+        out = aug.camera(im)
+        darker += float(out[:, 0, 0].mean()) < float(out[:, 16, 16].mean()) - 0.02
+    assert darker > 3  # vignetting (p = 0.3) shows up in some of 30 draws

@@ -62,6 +62,8 @@ class PlanarRegion {
             ctx_.get(),
             [](const char* m, void* self) { static_cast<PlanarRegion*>(self)->error_ = m; }, this);
     }
+    PlanarRegion(const PlanarRegion&) = delete; // the error handler holds `this`
+    PlanarRegion& operator=(const PlanarRegion&) = delete;
 
     /// The area a loop encloses, snapped to the grid, as a valid (multi)polygon; null when
     /// nothing with area is left. Throws format_error for coordinates out of range and for a
