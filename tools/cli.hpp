@@ -2,16 +2,21 @@
 /// @file Shared plumbing of the spvloc CLI: argument parsing and self-registering subcommands.
 #pragma once
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <filesystem>
 #include <functional>
 #include <map>
 #include <optional>
 #include <set>
 #include <string>
+#include <system_error>
+#include <thread>
 #include <vector>
 
 #include <spvloc/core/error.hpp>
+#include <spvloc/core/parallel.hpp>
 
 namespace spvloc::cli {
 
@@ -120,6 +125,44 @@ class Args {
     std::map<std::string, std::string> options_;
     std::set<std::string> flags_;
 };
+
+/// Applies `--threads N` when given: N in [1, 4 x this machine's CPUs] (libgomp crashes on
+/// absurd counts), else a usage error naming the bound. Absent: every core.
+inline void apply_threads(const Args& args) {
+    if (!args.has("threads"))
+        return;
+    const unsigned cpus = std::max(1u, std::thread::hardware_concurrency());
+    const long most = 4L * long(cpus), n = args.integer("threads", 0);
+    if (n < 1 || n > most)
+        throw usage_error("--threads must be in [1, " + std::to_string(most) + "] (4 x this " +
+                          "machine's " + std::to_string(cpus) + " CPUs), got " + std::to_string(n));
+    spvloc::set_thread_count(int(n));
+}
+
+/// The files a scene argument (a folder or its annotation_3d.json) is read from.
+[[nodiscard]] inline std::vector<std::filesystem::path> scene_inputs(const std::string& scene) {
+    const std::filesystem::path p(scene);
+    const std::filesystem::path folder = std::filesystem::is_directory(p) ? p : p.parent_path();
+    return {std::filesystem::is_directory(p) ? p / "annotation_3d.json" : p,
+            folder / "appearance.json"};
+}
+
+/// Refuses (usage error naming --`flag`) an output path that is one of the command's inputs:
+/// `prepare --model m.st --out m.st` would replace the model by a cache.
+inline void refuse_overwriting(const std::string& out, const std::string& flag,
+                               const std::vector<std::filesystem::path>& inputs) {
+    namespace fs = std::filesystem;
+    std::error_code ec;
+    const fs::path target = fs::weakly_canonical(out, ec);
+    for (const fs::path& in : inputs) {
+        const bool same = fs::exists(out, ec) && fs::exists(in, ec)
+                              ? fs::equivalent(out, in, ec)
+                              : target == fs::weakly_canonical(in, ec);
+        if (same)
+            throw usage_error("--" + flag + " " + out + " is one of the inputs (" + in.string() +
+                              "); writing it would destroy it");
+    }
+}
 
 /// A subcommand: its usage line, the switches that take no value, and its body (returns exit code).
 struct Command {

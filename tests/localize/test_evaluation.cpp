@@ -258,7 +258,7 @@ TEST_CASE("evaluation: the room split of the failures") {
 TEST_CASE("evaluation: no query within 1 m gives null medians and zero recalls") {
     std::vector<std::vector<Pose>> estimates{{}, {Pose(Eigen::Matrix3d::Identity(), {5, 0, 0})}};
     const std::vector<Pose> truth{Pose(), Pose()};
-    const std::vector<Eigen::Vector3d> chance{{0.2, 0, 0}, {3, 0, 0}};
+    const std::vector<double> chance{1.0, 0.0};
     const auto r = spvloc::localize::score_estimates(estimates, truth, chance);
     CHECK(r.pose_6d.top1.recall_1m == 0.0);
     CHECK(r.pose_2d.top3_recall_1m == 0.0);
@@ -270,31 +270,24 @@ TEST_CASE("evaluation: no query within 1 m gives null medians and zero recalls")
                     spvloc::config_error);
 }
 
-TEST_CASE("evaluation: the chance level is seeded") {
+TEST_CASE("evaluation: the chance level is the exact expectation of a random reference") {
     const std::string rows = "A/q0,full,90,0,0,0,0,0,0,0,1400,../sceneC\n"
                              "A/q1,full,90,0,0,0,0,0,0,0,1400,../sceneC\n"
-                             "A/q2,full,90,0,0,0,0,0,0,0,1400,../sceneC\n"
-                             "A/q3,full,90,0,0,0,0,0,0,0,1400,../sceneC\n";
+                             "A/q2,full,90,0,0,0,0,0,4000,0,1400,../sceneC\n";
     const fs::path dir = make_test_set("chance", rows);
     const TestSet set = spvloc::localize::read_test_set(dir);
-    const auto run = [&](std::uint64_t seed) {
-        FakeLocalizer fake;
-        fake.set = &set;
-        fake.references[(dir / "../sceneC").lexically_normal()] = {
-            Eigen::Vector3d(0, 0, 1.4), Eigen::Vector3d(9, 0, 1.4), Eigen::Vector3d(0, 9, 1.4)};
-        spvloc::localize::EvaluationOptions options;
-        options.chance_seed = seed;
-        return spvloc::localize::evaluate_test_set(set, fake, options).chance_recall_1m;
-    };
-    std::set<double> seen;
-    for (std::uint64_t seed = 0; seed < 8; ++seed) {
-        const double r = run(seed);
-        CHECK(r == run(seed));
-        // Each draw hits the near reference or not: a multiple of 1/4.
-        CHECK(r * 4 == doctest::Approx(std::round(r * 4)));
-        seen.insert(r);
-    }
-    CHECK(seen.size() > 1); // the draws depend on the seed
+    FakeLocalizer fake;
+    fake.set = &set;
+    // q0, q1 at the origin: 2 of the 4 references within 1 m; q2 at x = 4 m: 1 of 4.
+    fake.references[(dir / "../sceneC").lexically_normal()] = {
+        Eigen::Vector3d(0, 0, 1.4), Eigen::Vector3d(0.5, 0.5, 1.4), Eigen::Vector3d(4.2, 0, 1.4),
+        Eigen::Vector3d(0, 9, 1.4)};
+    const auto report = spvloc::localize::evaluate_test_set(set, fake);
+    CHECK(report.chance_recall_1m == doctest::Approx((0.5 + 0.5 + 0.25) / 3));
+    using spvloc::localize::chance_within_1m;
+    CHECK(chance_within_1m({}, Eigen::Vector3d::Zero()) == 0.0);
+    const std::vector<Eigen::Vector3d> refs{{0, 0, 0.99}, {0, 0, 1.0}};
+    CHECK(chance_within_1m(refs, Eigen::Vector3d::Zero()) == 0.5); // 1 m itself is not within
 }
 
 TEST_CASE("evaluation: query images must have the test set's size") {

@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <fstream>
 #include <numeric>
+#include <set>
 
 #include <doctest/doctest.h>
 
@@ -276,12 +277,14 @@ TEST_CASE("random mini weights: shapes, viewport outputs and input errors") {
     localize::Localizer<Mini> loc(w, refs, &home.renderer);
     const auto img = photo(home, refs.positions_m.back(), 160);
     localize::LocalizeOptions opt;
-    opt.top_n = refs.size() + 2; // more than there are: the last one repeats
+    opt.top_n = refs.size() + 2; // more than there are: each reference once, no duplicates
     opt.viewport_mask = true;
     const auto res = loc.localize(img, geometry::PinholeCamera::from_fov(1.2, 160, 160), opt);
-    REQUIRE(res.candidates.size() == std::size_t(refs.size() + 2));
-    CHECK(res.candidates.back().reference_index ==
-          res.candidates[res.candidates.size() - 3].reference_index);
+    REQUIRE(res.candidates.size() == std::size_t(refs.size()));
+    std::set<int> distinct;
+    for (const auto& c : res.candidates)
+        distinct.insert(c.reference_index);
+    CHECK(distinct.size() == std::size_t(refs.size()));
     CHECK(res.mask.size() == 128u * 256u);
     for (float v : res.box_px)
         CHECK(std::isfinite(v));

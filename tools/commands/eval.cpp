@@ -79,34 +79,29 @@ loc::EvaluationReport evaluate(const loc::TestSet& set, const spvloc::io::SafeTe
 }
 
 int run(const Args& args) {
-    std::set<std::string> allowed{"testset",     "model", "json", "threads",
-                                  "chance-seed", "limit", "help"};
+    std::set<std::string> allowed{"testset", "model", "json", "threads", "limit", "help"};
     allowed.insert(spvloc::cli::grid_options.begin(), spvloc::cli::grid_options.end());
     allowed.insert(spvloc::cli::ranking_options.begin(), spvloc::cli::ranking_options.end());
     args.allow_only(allowed);
     const loc::GridSpec grid = spvloc::cli::grid_from_args(args);
     loc::LocalizeOptions options = spvloc::cli::ranking_from_args(args);
     options.viewport_box = false;
-    const long threads = args.integer("threads", 0);
-    if (threads < 0)
-        throw usage_error("--threads must be at least 0 (0: all cores)");
-    spvloc::set_thread_count(int(threads));
-    const long chance_seed = args.integer("chance-seed", 0);
-    if (chance_seed < 0)
-        throw usage_error("--chance-seed must be non-negative");
+    spvloc::cli::apply_threads(args);
     const long limit = args.integer("limit", 0);
     if (limit < 0)
         throw usage_error("--limit must be at least 0 (0: every query)");
 
     const std::string model = args.str("model");
     loc::TestSet set = loc::read_test_set(args.str("testset"));
+    if (args.has("json"))
+        spvloc::cli::refuse_overwriting(args.str("json"), "json",
+                                        {model, set.folder / "testset.csv"});
     if (limit > 0 && std::size_t(limit) < set.queries.size())
         set.queries.resize(std::size_t(limit));
     const spvloc::io::SafeTensors weights(model);
     const std::string arch = weights.metadata("architecture").value_or("");
 
     loc::EvaluationOptions eval_options;
-    eval_options.chance_seed = std::uint64_t(chance_seed);
     std::size_t last_percent = 0;
     eval_options.progress = [&](std::size_t done, std::size_t total) {
         const std::size_t percent = 100 * done / total;
@@ -141,7 +136,7 @@ const spvloc::cli::Registrar registrar{
     "eval",
     {"eval --testset DIR --model M.safetensors [--grid global|rooms] [--grid-step M] "
      "[--height M] [--refine K] [--refine-candidates M] [--candidate-spacing D] [--top N] "
-     "[--json OUT] [--threads N] [--chance-seed N] [--limit N]",
+     "[--json OUT] [--threads N] [--limit N]",
      "localize every query of a test set; recalls, medians, chance level, timing",
      {"help"},
      run}};

@@ -143,8 +143,7 @@ int run(const Args& args) {
     const bool json = args.flag("json");
     const std::string viz = args.str("viz", "");
     options.viewport_mask = !viz.empty();
-    if (args.has("threads"))
-        spvloc::set_thread_count(int(args.integer("threads", 0)));
+    spvloc::cli::apply_threads(args);
     std::optional<spvloc::geometry::Pose> gt;
     if (args.has("gt")) {
         const auto v = args.numbers("gt", 4);
@@ -153,6 +152,16 @@ int run(const Args& args) {
     const std::vector<std::string> images = query_images(args);
     if (images.size() > 1 && !viz.empty())
         throw usage_error("--viz draws one result; use it with --image");
+    if (!viz.empty()) {
+        std::vector<std::filesystem::path> inputs(images.begin(), images.end());
+        inputs.emplace_back(args.str("model"));
+        if (args.has("cache"))
+            inputs.emplace_back(args.str("cache"));
+        else
+            for (const auto& f : spvloc::cli::scene_inputs(args.str("scene")))
+                inputs.push_back(f);
+        spvloc::cli::refuse_overwriting(viz, "viz", inputs);
+    }
 
     const spvloc::io::SafeTensors weights(args.str("model"));
     const std::string model_fp = spvloc::localize::model_fingerprint(weights);

@@ -25,8 +25,10 @@ int run(const Args& args) {
     const std::string scene_path = args.positional()[0];
     const std::string out = args.str("out");
     const auto grid = spvloc::cli::grid_from_args(args);
-    if (args.has("threads"))
-        spvloc::set_thread_count(int(args.integer("threads", 0)));
+    spvloc::cli::apply_threads(args);
+    std::vector<std::filesystem::path> inputs = spvloc::cli::scene_inputs(scene_path);
+    inputs.emplace_back(args.str("model"));
+    spvloc::cli::refuse_overwriting(out, "out", inputs);
 
     const spvloc::scene::Scene scene = spvloc::scene::read_scene(scene_path);
     const spvloc::io::SafeTensors weights(args.str("model"));

@@ -52,6 +52,7 @@ int run(const Args& args) {
         args.has("yaw") || args.has("pitch") || args.has("roll") || args.has("fov");
     const auto [height, width] = parse_size(args.str("size", perspective ? "256x256" : "128x256"));
     const std::string out = args.str("out");
+    spvloc::cli::refuse_overwriting(out, "out", spvloc::cli::scene_inputs(args.positional()[0]));
     const std::string extent_name = args.str("extent", kind == "rgb" ? "home" : "room");
     if (extent_name != "room" && extent_name != "home")
         throw usage_error("--extent must be room or home, got '" + extent_name + "'");

@@ -31,7 +31,6 @@
 #include <spvloc/geometry/pose.hpp>
 #include <spvloc/io/image.hpp>
 #include <spvloc/localize/testset.hpp>
-#include <spvloc/scene/synth.hpp>
 
 namespace spvloc::localize {
 
@@ -95,8 +94,9 @@ struct EvaluationReport {
     EvaluationTable pose_6d;
     EvaluationTable pose_2d;
     RoomSplit rooms;
-    /// Fraction of queries within 1 m (3-D) of a reference position drawn at random (seeded)
-    /// from the query's scene: what guessing a reference panorama achieves.
+    /// What guessing a reference panorama achieves: the expected 1 m recall (3-D) of a
+    /// reference position drawn uniformly from the query's scene, i.e. the mean over queries
+    /// of the fraction of the scene's references within 1 m of the ground truth (exact, no draw).
     double chance_recall_1m = 0.0;
     double references_per_scene = 0.0; ///< mean number of reference positions of a scene
     double queries_per_s = 0.0;        ///< queries / total time inside localize()
@@ -106,31 +106,41 @@ struct EvaluationReport {
 
 /// Runtime options of evaluate_test_set.
 struct EvaluationOptions {
-    std::uint64_t chance_seed = 0; ///< seeds the chance-level draws
     /// Called after every query with (queries done, total).
     std::function<void(std::size_t, std::size_t)> progress;
 };
 
+/// Fraction of `references` (metres) within 1 m (3-D) of `position_m`: the 1 m recall a
+/// reference drawn at random is expected to have.
+[[nodiscard]] inline double chance_within_1m(std::span<const Eigen::Vector3d> references,
+                                             const Eigen::Vector3d& position_m) {
+    if (references.empty())
+        return 0.0;
+    std::size_t near = 0;
+    for (const Eigen::Vector3d& r : references)
+        near += (r - position_m).norm() < 1.0;
+    return double(near) / double(references.size());
+}
+
 /// Scores ranked estimates against the ground truth: the 6-D and 2-D tables and the chance
-/// level from `chance_positions_m` (one random reference position per query, metres). Throws
-/// config_error when the three lists differ in length.
+/// level, the mean of `chance_1m` (per query, chance_within_1m of its scene's references).
+/// Throws config_error when the three lists differ in length.
 [[nodiscard]] inline EvaluationReport
 score_estimates(std::span<const std::vector<geometry::Pose>> estimates,
-                std::span<const geometry::Pose> ground_truth,
-                std::span<const Eigen::Vector3d> chance_positions_m) {
-    if (chance_positions_m.size() != ground_truth.size())
-        throw config_error("evaluation: " + std::to_string(chance_positions_m.size()) +
-                           " chance positions but " + std::to_string(ground_truth.size()) +
+                std::span<const geometry::Pose> ground_truth, std::span<const double> chance_1m) {
+    if (chance_1m.size() != ground_truth.size())
+        throw config_error("evaluation: " + std::to_string(chance_1m.size()) +
+                           " chance levels but " + std::to_string(ground_truth.size()) +
                            " ground-truth poses");
     const geometry::MetricsTable m = geometry::evaluate_poses(estimates, ground_truth);
     EvaluationReport r;
     r.query_count = m.query_count;
     r.pose_6d = {m.pose_6d, m.top3_6d.recall_1m};
     r.pose_2d = {m.pose_2d, m.top3_2d.recall_1m};
-    std::size_t near = 0;
-    for (std::size_t i = 0; i < ground_truth.size(); ++i)
-        near += (chance_positions_m[i] - ground_truth[i].position_m()).norm() < 1.0;
-    r.chance_recall_1m = ground_truth.empty() ? 0.0 : double(near) / double(ground_truth.size());
+    double chance = 0.0;
+    for (double c : chance_1m)
+        chance += c;
+    r.chance_recall_1m = ground_truth.empty() ? 0.0 : chance / double(ground_truth.size());
     return r;
 }
 
@@ -190,9 +200,8 @@ template <EvaluationBackend Backend>
     const std::size_t n = set.queries.size();
     std::vector<std::vector<geometry::Pose>> estimates(n);
     std::vector<geometry::Pose> truth(n);
-    std::vector<Eigen::Vector3d> chance(n);
+    std::vector<double> chance(n);
     std::vector<QueryRooms> rooms(n);
-    scene::SynthRng rng(options.chance_seed);
     double prepare_s = 0.0, localize_s = 0.0;
     std::size_t done = 0, reference_count = 0;
     std::vector<SceneResult> scenes;
@@ -222,7 +231,7 @@ template <EvaluationBackend Backend>
             estimates[i] = backend.localize(image, deg_to_rad(q.fov_deg));
             localize_s += std::chrono::duration<double>(clock::now() - t1).count();
             truth[i] = ground_truth_pose(q, set.roll_axis);
-            chance[i] = rng.pick(references);
+            chance[i] = chance_within_1m(references, truth[i].position_m());
             const auto room_of = [&](const geometry::Pose& p) {
                 return int(backend.room_at(p.position_m().x(), p.position_m().y()));
             };
@@ -326,7 +335,7 @@ template <EvaluationBackend Backend>
                   100.0 * s.same_room, 100.0 * s.same_room_top3);
     out += line;
     std::snprintf(line, sizeof line,
-                  "chance (random reference position): 1m recall %.2f %%\n"
+                  "chance (a reference position at random, expected): 1m recall %.2f %%\n"
                   "timing: %.3f queries/s, %.3f s prepare per scene, %.1f references per scene\n",
                   100.0 * r.chance_recall_1m, r.queries_per_s, r.prepare_s_per_scene,
                   r.references_per_scene);

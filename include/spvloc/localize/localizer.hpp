@@ -263,21 +263,22 @@ template <nn::NetworkConfig Config> class Localizer {
         net_.score(query_, refs_->features.view(), res.scores, &pair_terms_);
         const auto t3 = clock::now();
 
-        // Top n by score, descending; ties keep reference order. Fewer references than n
-        // repeat the last one, as the reference does. With a candidate spacing the pose head
-        // runs on a larger pool, and the spaced candidates are picked from its estimates.
+        // Top n by score, descending; ties keep reference order. n is at most the reference
+        // count: the reference repeats the last one instead, which gives the same recalls and
+        // (for a large --top) dozens of duplicates. With a candidate spacing the pose head runs
+        // on a larger pool, and the spaced candidates are picked from its estimates.
         std::vector<int> order(static_cast<std::size_t>(p), 0);
         std::iota(order.begin(), order.end(), 0);
         std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
             return res.scores[std::size_t(a)] > res.scores[std::size_t(b)];
         });
-        const int n = options.top_n;
+        const int n = std::min(options.top_n, p);
         const int pool = options.candidate_spacing_m > 0.0
                              ? std::max(n, std::min(p, candidate_pool_factor * n))
                              : n;
         std::vector<int> pooled;
         for (int i = 0; i < pool; ++i)
-            pooled.push_back(order[std::size_t(std::min(i, p - 1))]);
+            pooled.push_back(order[std::size_t(i)]);
         gather(pooled);
         net_.correlate(query_, selected_.view(), nullptr, r_star_, r_star_up_);
         net_.pose(r_star_up_, float(res.fov_rad), pose_out_);
@@ -299,7 +300,7 @@ template <nn::NetworkConfig Config> class Localizer {
             viewport(options, res);
         const auto t5 = clock::now();
         if (options.refine_iterations > 0) {
-            for (int i = 0; i < options.refine_candidates; ++i) {
+            for (int i = 0; i < std::min(options.refine_candidates, n); ++i) {
                 Candidate& c = res.candidates[std::size_t(i)];
                 for (int k = 0; k < options.refine_iterations; ++k)
                     c.refinement.push_back(refine(c.final_pose(), float(res.fov_rad)));
