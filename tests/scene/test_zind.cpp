@@ -159,6 +159,8 @@ TEST_SUITE("scene") {
         CHECK(s3d_room_type("family room") == "living room");
         CHECK(s3d_room_type("dining room") == "dining room");
         CHECK(s3d_room_type("laundry") == "laundry room");
+        CHECK(s3d_room_type("garden") == "garden"); // not "den"
+        CHECK(s3d_room_type("den") == "study");
         CHECK(s3d_room_type("room") == "undefined");
         CHECK(s3d_room_type("") == "undefined");
     }

@@ -65,11 +65,11 @@ struct ZindFloor {
         {{"laundry", "utility", "mechanical"}, "laundry room"},
         {{"hall", "corridor", "entry", "foyer", "stair", "mudroom", "vestibule"}, "corridor"},
         {{"office"}, "office"},
+        {{"garden", "yard"}, "garden"}, // before "den"
         {{"study", "den", "library"}, "study"},
         {{"garage"}, "garage"},
         {{"basement", "cellar"}, "basement"},
         {{"balcony", "porch", "patio", "deck", "terrace"}, "balcony"},
-        {{"garden", "yard"}, "garden"},
         {{"living", "family", "great room", "sunroom", "loft", "recreation", "media", "game"},
          "living room"}};
     for (const auto& [words, type] : keywords)
