@@ -21,12 +21,13 @@ name=$(basename "$scene")
 ours="$out/ours/$name"
 # Our renders: the scene's annotation and capture points, RGB panoramas from our renderer
 # (no furniture in the annotation, so full = empty).
+mkdir -p "$ours"
+cp "$scene/annotation_3d.json" "$ours/"
 for cam in "$scene"/2D_rendering/*/panorama/camera_xyz.txt; do
   pano=$(basename "$(dirname "$(dirname "$cam")")")
   dir="$ours/2D_rendering/$pano/panorama"
   [[ -f "$dir/empty/rgb_rawlight.png" ]] && continue
   mkdir -p "$dir/full" "$dir/empty"
-  cp "$scene/annotation_3d.json" "$ours/"
   cp "$cam" "$dir/"
   at=$(awk '{printf "%.6f,%.6f,%.6f", $1 / 1000, $2 / 1000, $3 / 1000}' "$cam")
   "$spvloc" render "$ours" --at "$at" --kind rgb --size 512x1024 --out "$dir/full/rgb_rawlight.png" >/dev/null

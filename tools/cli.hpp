@@ -17,6 +17,7 @@
 
 #include <spvloc/core/error.hpp>
 #include <spvloc/core/parallel.hpp>
+#include <spvloc/scene/s3d.hpp>
 
 namespace spvloc::cli {
 
@@ -141,10 +142,12 @@ inline void apply_threads(const Args& args) {
 
 /// The files a scene argument (a folder or its annotation_3d.json) is read from.
 [[nodiscard]] inline std::vector<std::filesystem::path> scene_inputs(const std::string& scene) {
-    const std::filesystem::path p(scene);
-    const std::filesystem::path folder = std::filesystem::is_directory(p) ? p : p.parent_path();
-    return {std::filesystem::is_directory(p) ? p / "annotation_3d.json" : p,
-            folder / "appearance.json"};
+    const scene::SceneFiles f = scene::scene_files(scene);
+    std::vector<std::filesystem::path> out{f.annotation};
+    for (const auto& p : {f.objects, f.appearance})
+        if (!p.empty())
+            out.push_back(p);
+    return out;
 }
 
 /// Refuses (usage error naming --`flag`) an output path that is one of the command's inputs:

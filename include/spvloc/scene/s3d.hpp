@@ -595,6 +595,21 @@ inline void write_annotation(const Scene& scene, const std::filesystem::path& pa
     return a;
 }
 
+/// The files a scene location is read from: its annotation_3d.json (the location itself when
+/// it is a file) and, for a folder, its optional bbox_3d.json and appearance.json (empty paths
+/// for a file).
+struct SceneFiles {
+    std::filesystem::path annotation, objects, appearance;
+};
+
+[[nodiscard]] inline SceneFiles scene_files(const std::filesystem::path& location) {
+    std::error_code ec;
+    if (!std::filesystem::is_directory(location, ec))
+        return {location, {}, {}};
+    return {location / "annotation_3d.json", location / "bbox_3d.json",
+            location / "appearance.json"};
+}
+
 /// Reads a scene: a Structured3D folder (annotation_3d.json, optional bbox_3d.json,
 /// appearance.json and 2D_rendering/<id>/panorama/{camera_xyz.txt, full|empty/rgb_rawlight.*})
 /// or an annotation_3d.json file directly. Panoramas are sorted by id (numerically when all
@@ -606,15 +621,17 @@ inline void write_annotation(const Scene& scene, const std::filesystem::path& pa
         throw io_error(location.string() + ": no such file or folder");
     if (!fs::is_directory(location, ec))
         return read_annotation(location);
-    const fs::path annotation = location / "annotation_3d.json";
-    if (!fs::exists(annotation, ec))
+    const SceneFiles files = scene_files(location);
+    if (!fs::exists(files.annotation, ec))
         throw io_error(location.string() +
                        ": not a Structured3D scene folder (no annotation_3d.json)");
-    Scene scene = read_annotation(annotation);
-    if (const fs::path p = location / "bbox_3d.json"; fs::exists(p, ec))
-        scene.objects = parse_objects(s3d_detail::parse_file(p), p.string());
-    if (const fs::path p = location / "appearance.json"; fs::exists(p, ec))
-        scene.appearance = parse_appearance(s3d_detail::parse_file(p), p.string());
+    Scene scene = read_annotation(files.annotation);
+    if (fs::exists(files.objects, ec))
+        scene.objects =
+            parse_objects(s3d_detail::parse_file(files.objects), files.objects.string());
+    if (fs::exists(files.appearance, ec))
+        scene.appearance =
+            parse_appearance(s3d_detail::parse_file(files.appearance), files.appearance.string());
     const fs::path renders = location / "2D_rendering";
     if (fs::is_directory(renders, ec)) {
         for (const auto& entry : fs::directory_iterator(renders)) {

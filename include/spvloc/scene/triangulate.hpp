@@ -71,20 +71,14 @@ class PlanarRegion {
     /// |signed area|, a bow tie the sum of its lobes rather than their difference).
     [[nodiscard]] Geometry enclosed(const std::vector<Eigen::Vector2d>& loop) {
         std::vector<double> xy;
-        double twice_area = 0.0, perimeter = 0.0;
-        for (std::size_t k = 0; k <= loop.size(); ++k) {
-            const Eigen::Vector2d& p = loop[k % loop.size()];
+        for (const Eigen::Vector2d& p : loop) {
             if (!p.allFinite() || p.cwiseAbs().maxCoeff() > polygon_max_coordinate_m)
                 throw format_error(what_ + ": vertex coordinate out of range (|x| <= " +
                                    std::to_string(polygon_max_coordinate_m) + " m)");
             xy.insert(xy.end(), {p.x(), p.y()});
-            const Eigen::Vector2d& q = loop[(k + 1) % loop.size()];
-            if (k < loop.size()) {
-                twice_area += p.x() * q.y() - p.y() * q.x();
-                perimeter += (q - p).norm();
-                originals_.emplace(key(p), p);
-            }
+            originals_.emplace(key(p), p);
         }
+        xy.insert(xy.end(), {loop.front().x(), loop.front().y()}); // GEOS rings are closed
         GEOSCoordSequence* seq =
             GEOSCoordSeq_copyFromBuffer_r(ctx_.get(), xy.data(), unsigned(xy.size() / 2), 0, 0);
         GEOSGeometry* ring = seq ? GEOSGeom_createLinearRing_r(ctx_.get(), seq) : nullptr;
@@ -94,7 +88,7 @@ class PlanarRegion {
         if (!reduced)
             throw format_error(what_ + ": self-intersecting loop (" + error_ + ")");
         Geometry snapped = own(reduced);
-        if (std::abs(area(snapped) - 0.5 * std::abs(twice_area)) > perimeter * polygon_snap_m)
+        if (std::abs(area(snapped) - area(raw)) > length(raw) * polygon_snap_m)
             throw format_error(what_ + ": self-intersecting loop");
         return empty(snapped) ? Geometry(nullptr, Deleter{ctx_.get()}) : std::move(snapped);
     }
@@ -134,10 +128,8 @@ class PlanarRegion {
             covered += 0.5 * std::abs(e1.x() * e2.y() - e1.y() * e2.x());
         }
         // The triangles use the input's points, each within half a grid cell of its snapped one.
-        double perimeter = 0.0;
-        if (GEOSLength_r(ctx_.get(), region.get(), &perimeter) != 1)
-            fail();
-        if (std::abs(covered - area(region)) > 1e-9 * area(region) + perimeter * polygon_snap_m)
+        if (std::abs(covered - area(region)) >
+            1e-9 * area(region) + length(region) * polygon_snap_m)
             throw format_error(what_ + ": triangulated area " + std::to_string(covered) +
                                " m2 differs from the polygon's " + std::to_string(area(region)) +
                                " m2 in the projection");
@@ -164,6 +156,12 @@ class PlanarRegion {
         if (GEOSArea_r(ctx_.get(), g.get(), &a) != 1)
             fail();
         return a;
+    }
+    double length(const Geometry& g) const {
+        double l = 0.0;
+        if (GEOSLength_r(ctx_.get(), g.get(), &l) != 1)
+            fail();
+        return l;
     }
     bool empty(const Geometry& g) const { return GEOSisEmpty_r(ctx_.get(), g.get()) == 1; }
     static std::pair<long long, long long> key(const Eigen::Vector2d& p) {

@@ -267,7 +267,7 @@ inline constexpr double zind_same_door_m = 0.5;
 
     SceneBuilder builder;
     std::vector<std::vector<int>> room_polygons(room_of_complete.size());
-    std::vector<std::map<std::string, int>> room_labels(room_of_complete.size());
+    std::vector<std::vector<std::string>> room_labels(room_of_complete.size());
     struct PlacedDoor {
         int opening, room;
         Eigen::Vector2d mid, direction;
@@ -278,7 +278,7 @@ inline constexpr double zind_same_door_m = 0.5;
     for (std::size_t k = 0; k < partials.size(); ++k) {
         PartialRoom& room = partials[k];
         const int room_index = room_of_complete.at(room.complete_room);
-        ++room_labels[std::size_t(room_index)][room.label];
+        room_labels[std::size_t(room_index)].push_back(room.label);
         if (signed_area_2d(room.outline) < 0)
             std::reverse(room.outline.begin(), room.outline.end());
         const std::size_t n = room.outline.size();
@@ -351,15 +351,12 @@ inline constexpr double zind_same_door_m = 0.5;
     }
     for (std::size_t i = 0; i < room_polygons.size(); ++i) {
         // The most frequent label of the complete room's primary panoramas (ties: the first).
-        std::string label;
-        int count = 0;
-        for (const auto& room : partials)
-            if (room_of_complete.at(room.complete_room) == int(i) &&
-                room_labels[i].at(room.label) > count) {
-                label = room.label;
-                count = room_labels[i].at(room.label);
-            }
-        builder.add_room(int(i), s3d_room_type(label), room_polygons[i]);
+        const auto& labels = room_labels[i];
+        const auto label = std::max_element(labels.begin(), labels.end(), [&](auto& a, auto& b) {
+            return std::count(labels.begin(), labels.end(), a) <
+                   std::count(labels.begin(), labels.end(), b);
+        });
+        builder.add_room(int(i), s3d_room_type(*label), room_polygons[i]);
     }
     Scene& scene = builder.scene();
     scene.panoramas = out.scene.panoramas;
