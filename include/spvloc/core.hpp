@@ -4,6 +4,7 @@
 
 #include <spvloc/core/assert.hpp>
 #include <spvloc/core/error.hpp>
+#include <spvloc/core/file.hpp>
 #include <spvloc/core/parallel.hpp>
 #include <spvloc/core/simd.hpp>
 #include <spvloc/core/units.hpp>

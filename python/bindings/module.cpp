@@ -14,6 +14,7 @@
 #include <spvloc/geometry/pinhole.hpp>
 #include <spvloc/geometry/query_rotation.hpp>
 #include <spvloc/localize/grid.hpp>
+#include <spvloc/localize/preprocess.hpp>
 #include <spvloc/render/training_sample.hpp>
 #include <spvloc/version.hpp>
 
@@ -256,6 +257,25 @@ PYBIND11_MODULE(spvloc_py, m) {
             py::arg("roll_deg"), py::arg("fov_deg"), py::arg("size"), py::arg("pano_position"),
             py::arg("height") = 128, py::arg("width") = 256,
             "Viewport ground truth: (mask (H, W) uint8, box [x1, y1, x2, y2] inclusive).");
+
+    m.def(
+        "preprocess_query",
+        [](const py::array_t<std::uint8_t, py::array::c_style | py::array::forcecast>& rgb,
+           int size, const std::string& normalization) {
+            if (rgb.ndim() != 3 || rgb.shape(2) != 3)
+                throw shape_error("preprocess_query: rgb must be (H, W, 3) uint8");
+            geometry::ImageU8 img;
+            img.height = int(rgb.shape(0));
+            img.width = int(rgb.shape(1));
+            img.channels = 3;
+            img.pixels.assign(rgb.data(), rgb.data() + rgb.size());
+            const auto t = localize::preprocess_query(
+                img, size, nn::query_normalization_of(normalization, "preprocess_query"));
+            return to_numpy(std::vector<float>(t.data(), t.data() + t.size()),
+                            {3, py::ssize_t(size), py::ssize_t(size)});
+        },
+        py::arg("rgb"), py::arg("size"), py::arg("normalization") = "imagenet",
+        "The localizer's network input (3, size, size) float32 of an (H, W, 3) uint8 photo.");
 
     m.def(
         "make_batch",

@@ -25,6 +25,10 @@ import torchvision.transforms as T
 
 IMAGENET_MEAN = (0.485, 0.456, 0.406)
 IMAGENET_STD = (0.229, 0.224, 0.225)
+#: Query normalisations (nn::QueryNormalization); per-image standardisation divides by at least
+#: PER_IMAGE_STD_FLOOR ([0, 1] units, localize::per_image_std_floor).
+QUERY_NORMALIZATIONS = ("imagenet", "per_image")
+PER_IMAGE_STD_FLOOR = 0.02
 
 _REPO_ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
@@ -89,8 +93,14 @@ class DataConfig:
     # Validation on a test set cut by `spvloc testset` (scripts/make_testset.sh) from generated
     # homes (folders home_<seed>), instead of val_homes direct renders; "" keeps those.
     val_testset: str = ""
+    # How queries become network input (normalise_query; written into exported weights as
+    # `query_normalization`): "imagenet" (the reference) or "per_image".
+    query_normalization: str = "imagenet"
 
     def __post_init__(self):
+        if self.query_normalization not in QUERY_NORMALIZATIONS:
+            raise ValueError(f"data.query_normalization {self.query_normalization!r}: expected "
+                             f"one of {', '.join(QUERY_NORMALIZATIONS)}")
         if self.train_seed_start + self.train_homes > self.val_seed_start and \
                 self.val_seed_start + self.val_homes > self.train_seed_start:
             raise ValueError(f"data: validation seeds [{self.val_seed_start}, "
@@ -174,8 +184,19 @@ class QueryAugmentation:
         return torch.stack(out)
 
 
-def normalise_query(images: torch.Tensor) -> torch.Tensor:
-    """ImageNet mean/std normalisation of (B, 3, H, W) images in [0, 1]."""
+def normalise_query(images: torch.Tensor, mode: str = "imagenet") -> torch.Tensor:
+    """Network input of (B, 3, H, W) images in [0, 1]: "imagenet" subtracts the ImageNet mean
+    and divides by its standard deviation (the reference); "per_image" standardises each
+    channel of each image to zero mean and unit standard deviation (at least
+    PER_IMAGE_STD_FLOOR), so that exposure, contrast and white balance do not reach the network
+    (beyond the reference: real photos are brighter and greyer than renders)."""
+    if mode == "per_image":
+        mean = images.mean(dim=(2, 3), keepdim=True)
+        std = images.std(dim=(2, 3), unbiased=False, keepdim=True)
+        return (images - mean) / std.clamp(min=PER_IMAGE_STD_FLOOR)
+    if mode != "imagenet":
+        raise ValueError(f"query normalisation {mode!r}: expected one of "
+                         f"{', '.join(QUERY_NORMALIZATIONS)}")
     mean = torch.tensor(IMAGENET_MEAN, dtype=images.dtype).view(1, 3, 1, 1)
     std = torch.tensor(IMAGENET_STD, dtype=images.dtype).view(1, 3, 1, 1)
     return (images - mean) / std
@@ -210,7 +231,8 @@ def negative_pairs(raw: dict) -> tuple:
     return (torch.tensor(qi, dtype=torch.long), torch.tensor(pi, dtype=torch.long))
 
 
-def to_training_tensors(raw: dict, augment: QueryAugmentation | None) -> dict:
+def to_training_tensors(raw: dict, augment: QueryAugmentation | None,
+                        normalization: str = "imagenet") -> dict:
     """Torch tensors of one synthesised batch (B queries, K reference panoramas each).
 
     Returns query (B,3,S,S) normalised, query_semantic (B,S,S) int64, query_normal (B,3,S,S),
@@ -225,7 +247,7 @@ def to_training_tensors(raw: dict, augment: QueryAugmentation | None) -> dict:
     h, w = raw["pano_semantic"].shape[2:]
     t = torch.from_numpy
     return dict(
-        query=normalise_query(q),
+        query=normalise_query(q, normalization),
         query_semantic=t(raw["query_semantic"].astype(np.int64)),
         query_normal=t(np.ascontiguousarray(raw["query_normal"])).permute(0, 3, 1, 2).contiguous(),
         fov=t(raw["fov_rad"].astype(np.float32)),
@@ -280,7 +302,8 @@ class OnlineBatches:
     def batch(self, step: int, raw: dict | None = None) -> dict:
         """Training tensors of batch `step` (from `raw` when it was synthesised already)."""
         torch.manual_seed(self.seed * 1_000_003 + step)  # augmentation RNG, reproducible
-        return to_training_tensors(self.raw(step) if raw is None else raw, self.augment)
+        return to_training_tensors(self.raw(step) if raw is None else raw, self.augment,
+                                   self.data.query_normalization)
 
     def stream(self, start: int, prefetch: bool = True):
         """Yields (step, batch) from `start` on. With `prefetch`, batch step + 1 is synthesised
@@ -371,7 +394,8 @@ def testset_validation(data: DataConfig, query_size: int, pano_size=(128, 256)) 
                 raise ValueError(f"{table}:{n}: {e}") from None
             images.append(image.permute(1, 2, 0).numpy())
         homes.append(ValHome(
-            seed=home_seed, query=normalise_query(query_to_tensor(np.stack(images), query_size)),
+            seed=home_seed, query=normalise_query(query_to_tensor(np.stack(images), query_size),
+                                                  data.query_normalization),
             fov=torch.tensor(fov, dtype=torch.float32), position_m=np.asarray(pos, np.float64),
             log_q=np.asarray(logq, np.float64), grid_m=grid, grid_pano=grid_pano))
     return homes
@@ -394,7 +418,8 @@ def validation_set(data: DataConfig, query_size: int, seed: int, pano_size=(128,
             continue
         homes.append(ValHome(
             seed=home_seed,
-            query=normalise_query(query_to_tensor(raw["query_rgb"], query_size)),
+            query=normalise_query(query_to_tensor(raw["query_rgb"], query_size),
+                                  data.query_normalization),
             fov=torch.from_numpy(raw["fov_rad"].astype(np.float32)),
             position_m=raw["query_position"].astype(np.float64),
             log_q=raw["log_q"].astype(np.float64), grid_m=grid, grid_pano=grid_pano))

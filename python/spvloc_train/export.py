@@ -19,6 +19,7 @@ import torch
 from torch import nn
 
 from . import safetensors_io
+from .data import QUERY_NORMALIZATIONS
 from .model import ModelConfig, build_model, get_config
 
 FORMAT_VERSION = "1"
@@ -56,10 +57,16 @@ def export_model(
     path: str,
     dtype: torch.dtype = torch.float32,
     provenance: Optional[Mapping[str, str]] = None,
+    query_normalization: str = "imagenet",
 ) -> None:
-    """Write model's inference weights and metadata (provenance cannot override the arch keys)."""
+    """Write model's inference weights and metadata (provenance cannot override the arch keys).
+    `query_normalization` says how the runtime must normalise queries (data.normalise_query)."""
+    if query_normalization not in QUERY_NORMALIZATIONS:
+        raise ValueError(f"query_normalization {query_normalization!r}: expected one of "
+                         f"{', '.join(QUERY_NORMALIZATIONS)}")
     meta = dict(provenance or {})
     meta.update(architecture_metadata(model.config))
+    meta["query_normalization"] = query_normalization
     safetensors_io.save_file(inference_state_dict(model.state_dict(), dtype), path, meta)
 
 
@@ -111,19 +118,26 @@ def _main(argv=None) -> None:
     parser.add_argument("out", help="output .safetensors")
     parser.add_argument("--config", required=True, choices=["paper", "resnet18", "mini"])
     parser.add_argument("--dtype", default="f32", choices=sorted(WEIGHT_DTYPES))
+    parser.add_argument("--query-normalization", choices=QUERY_NORMALIZATIONS,
+                        help="how the weights expect queries normalised (default: the training "
+                             "checkpoint's data.query_normalization, else imagenet)")
     args = parser.parse_args(argv)
     try:
         blob = torch.load(args.state, map_location="cpu")
+        run_config = blob.get("config") if isinstance(blob, dict) else None
+        normalization = args.query_normalization or (run_config or {}).get("data", {}).get(
+            "query_normalization", "imagenet")
         for key in ("state_dict", "model"):
             if isinstance(blob, dict) and isinstance(blob.get(key), dict):
                 blob = blob[key]
         model = build_model(args.config)
         load_state_into(model, blob, args.state)
-        export_model(model, args.out, WEIGHT_DTYPES[args.dtype], {"source": args.state})
+        export_model(model, args.out, WEIGHT_DTYPES[args.dtype], {"source": args.state},
+                     normalization)
     except (ValueError, OSError, RuntimeError) as e:
         print(f"error: {e}", file=sys.stderr)
         sys.exit(1)
-    print(f"wrote {args.out} ({args.config}, {args.dtype})")
+    print(f"wrote {args.out} ({args.config}, {args.dtype}, {normalization} query normalisation)")
 
 
 if __name__ == "__main__":

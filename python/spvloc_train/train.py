@@ -375,7 +375,8 @@ def export_best(out: str, model, cfg: dict, step: int, metrics: dict):
         "steps": str(step),
         "validation": json.dumps(metrics, sort_keys=True),
     }
-    export_model(model, os.path.join(out, "best.safetensors"), provenance=provenance)
+    export_model(model, os.path.join(out, "best.safetensors"), provenance=provenance,
+                 query_normalization=d.query_normalization)
 
 
 def save_config(out: str, cfg: dict) -> list:

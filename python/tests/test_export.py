@@ -21,7 +21,8 @@ def test_export_roundtrip_mini(tmp_path):
     export_model(model, path, provenance={"run": "test", "architecture": "paper"})
     tensors, meta = safetensors_io.load(path)
     assert meta == {"run": "test", "architecture": "mini", "query_size": "128",
-                    "pano_size": "128x256", "classes": "6", "format_version": "1"}  # fmt: skip
+                    "pano_size": "128x256", "classes": "6", "format_version": "1",
+                    "query_normalization": "imagenet"}  # fmt: skip
     assert not any(k.startswith("gnn_loss.") or "num_batches_tracked" in k for k in tensors)
     assert all(v.dtype == torch.float32 for v in tensors.values())
     loaded = load_weights(path).eval()
@@ -76,9 +77,31 @@ def test_cli_exports_a_training_checkpoint(tmp_path):
     assert proc.returncode == 0, proc.stderr
     tensors, meta = safetensors_io.load(out)
     assert meta["architecture"] == "mini" and meta["source"] == ckpt
+    assert meta["query_normalization"] == "imagenet"
     assert torch.equal(tensors["panorama_embedder.c1.weight"], model.panorama_embedder.c1.weight)
     proc = subprocess.run(
         [sys.executable, "-m", "spvloc_train.export", "--config", "paper", ckpt, out],
         capture_output=True, text=True, env={"PYTHONPATH": root, "OMP_NUM_THREADS": "1"},
     )  # fmt: skip
     assert proc.returncode == 1 and "does not match the model" in proc.stderr
+
+
+def test_query_normalization_travels_from_the_run_config_into_the_file(tmp_path):
+    import os
+    import subprocess
+    import sys
+
+    ckpt = str(tmp_path / "last.pt")
+    torch.save({"model": build_model("mini").state_dict(), "step": 3,
+                "config": {"data": {"query_normalization": "per_image"}}}, ckpt)
+    root = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
+    env = {"PYTHONPATH": root, "OMP_NUM_THREADS": "1"}
+    for extra, expect in (([], "per_image"), (["--query-normalization", "imagenet"], "imagenet")):
+        out = str(tmp_path / f"{expect}.safetensors")
+        proc = subprocess.run([sys.executable, "-m", "spvloc_train.export", "--config", "mini",
+                               *extra, ckpt, out], capture_output=True, text=True, env=env)
+        assert proc.returncode == 0, proc.stderr
+        assert safetensors_io.load(out)[1]["query_normalization"] == expect
+    with pytest.raises(ValueError, match="query_normalization 'gray'"):
+        export_model(build_model("mini"), str(tmp_path / "x.safetensors"),
+                     query_normalization="gray")

@@ -235,6 +235,34 @@ def test_supersampled_photo_keeps_the_sample_and_is_resized():
         sp.make_batch(SEEDS[:1], 7, photo_size=-1)
 
 
+def test_query_normalisation_matches_the_localizer():
+    """normalise_query(query_to_tensor(...)) is what the C++ localizer feeds the network
+    (spvloc_py.preprocess_query), for both normalisations; per-image input does not change
+    with exposure, contrast or white balance."""
+    base = sp.make_batch(SEEDS[:2], 9, threads=2, photo_size=256)["query_rgb"]
+    for mode in data_mod.QUERY_NORMALIZATIONS:
+        ours = data_mod.normalise_query(data_mod.query_to_tensor(base, 128), mode)
+        for i in range(len(base)):
+            theirs = torch.from_numpy(sp.preprocess_query(base[i], 128, mode))
+            torch.testing.assert_close(ours[i], theirs, atol=2e-4, rtol=1e-4)
+    gains = np.array([0.7, 0.85, 0.6])
+    changed = np.clip(base.astype(np.float64) * gains + 20, 0, 255).round().astype(np.uint8)
+    a = data_mod.normalise_query(data_mod.query_to_tensor(base, 128), "per_image")
+    b = data_mod.normalise_query(data_mod.query_to_tensor(changed, 128), "per_image")
+    assert float((a - b).abs().mean()) < 0.03
+    assert float(a.mean(dim=(2, 3)).abs().max()) < 1e-5
+    torch.testing.assert_close(a.std(dim=(2, 3), unbiased=False), torch.ones(2, 3))
+    imagenet = [data_mod.normalise_query(data_mod.query_to_tensor(x, 128)) for x in (base, changed)]
+    assert float((imagenet[0] - imagenet[1]).abs().mean()) > 0.3
+    # A flat photo is not blown up: it becomes 0 everywhere.
+    flat = np.full((64, 48, 3), 77, np.uint8)
+    np.testing.assert_allclose(sp.preprocess_query(flat, 32, "per_image"), 0.0, atol=1e-4)
+    with pytest.raises(sp.Error, match="'query_normalization' is 'gray'"):
+        sp.preprocess_query(flat, 32, "gray")
+    with pytest.raises(ValueError, match="data.query_normalization 'gray'"):
+        data_mod.DataConfig(query_normalization="gray")
+
+
 def test_fov_focus():
     b = sp.make_batch(SEEDS, 3, fov_focus_prob=1.0, fov_focus_deg=[80.0, 100.0])
     fov = np.degrees(b["fov_rad"])

@@ -43,3 +43,18 @@ TEST_CASE("image write/read round trip, grayscale conversion and errors naming t
     broken.pixels.pop_back();
     CHECK_THROWS_AS(spvloc::io::write_image(dir + "/x.png", broken), spvloc::shape_error);
 }
+
+TEST_CASE("a header declaring more pixels than spvloc reads is refused before decoding") {
+    // A 45-byte PNG whose IHDR declares 12000x12000 RGB (144 MP): stb would allocate 432 MB
+    // (it refuses only images over 1 GB itself).
+    const std::string path = std::string(SPVLOC_TEST_OUTPUT_DIR) + "/io_huge_header.png";
+    const unsigned char png[] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n', 0, 0, 0,    13,
+                                 'I',  'H', 'D', 'R', 0,    0,    0x2e, 0xe0, 0, 0, 0x2e, 0xe0,
+                                 8,    2,   0,   0,   0,    0,    0,    0,    0, 0, 0,    0,
+                                 0,    'I', 'E', 'N', 'D',  0,    0,    0,    0};
+    std::ofstream(path, std::ios::binary).write(reinterpret_cast<const char*>(png), sizeof png);
+    CHECK_THROWS_WITH_AS((void)spvloc::io::read_image_rgb(path),
+                         doctest::Contains("io_huge_header.png: image is 12000x12000, more than "
+                                           "the 134 megapixels spvloc reads"),
+                         spvloc::format_error);
+}

@@ -149,3 +149,53 @@ TEST_CASE("query preprocessing pads to a centred square, resizes and normalises"
     const auto cam = geometry::PinholeCamera::from_fov(pi / 2, 100, 200);
     CHECK(localize::padded_camera(cam).horizontal_fov_rad() > pi / 2 + 0.5);
 }
+
+TEST_CASE("per-image query normalisation standardises the photo and ignores its exposure") {
+    // A 40x24 (WxH) textured photo: padded to 40x40, resized to 20x20 (photo rows 4..15).
+    geometry::ImageU8 img{40, 24, 3, std::vector<std::uint8_t>(40 * 24 * 3)};
+    for (std::size_t i = 0; i < img.pixels.size(); ++i)
+        img.pixels[i] = std::uint8_t(40 + (i * 37 + i / 7) % 150);
+    geometry::ImageU8 brighter = img; // exposure x 1.3 and a blue cast
+    for (std::size_t i = 0; i < brighter.pixels.size(); ++i)
+        brighter.pixels[i] =
+            std::uint8_t(std::lround(img.pixels[i] * 1.3 + (i % 3 == 2 ? 12.0 : 0.0)));
+    const auto per_image = nn::QueryNormalization::per_image;
+    const auto a = localize::preprocess_query(img, 20, per_image);
+    const auto b = localize::preprocess_query(brighter, 20, per_image);
+    const auto at = [](const tensor::Tensor<float>& t, int ch, int r, int c) {
+        return double(t.data()[(std::size_t(ch) * 20 + std::size_t(r)) * 20 + std::size_t(c)]);
+    };
+    for (int ch = 0; ch < 3; ++ch) {
+        double sum = 0, sum_sq = 0;
+        for (int r = 4; r < 16; ++r)
+            for (int c = 0; c < 20; ++c) {
+                sum += at(a, ch, r, c);
+                sum_sq += at(a, ch, r, c) * at(a, ch, r, c);
+            }
+        CHECK(std::abs(sum / 240) < 1e-5);
+        CHECK(std::sqrt(sum_sq / 240) == doctest::Approx(1.0).epsilon(1e-4));
+        CHECK(std::abs(at(a, ch, 0, 7)) < 0.01); // padding: the photo's mean colour, ≈ 0
+    }
+    const auto mean_abs_diff = [](const tensor::Tensor<float>& x, const tensor::Tensor<float>& y) {
+        double d = 0;
+        for (std::size_t i = 0; i < x.size(); ++i)
+            d += std::abs(x.data()[i] - y.data()[i]);
+        return d / double(x.size());
+    };
+    CHECK(mean_abs_diff(a, b) < 0.02);
+    // ImageNet normalisation sees the exposure change.
+    CHECK(mean_abs_diff(localize::preprocess_query(img, 20),
+                        localize::preprocess_query(brighter, 20)) > 0.2);
+    // A flat photo becomes 0, not amplified noise.
+    geometry::ImageU8 flat{8, 8, 3, std::vector<std::uint8_t>(8 * 8 * 3, 200)};
+    const auto zeros = localize::preprocess_query(flat, 8, per_image);
+    for (const float v : zeros.span())
+        REQUIRE(std::abs(v) < 1e-4f);
+    // The weight file's metadata names the normalisation.
+    CHECK(nn::query_normalization_of(std::nullopt, "w") == nn::QueryNormalization::imagenet);
+    CHECK(nn::query_normalization_of("per_image", "w") == per_image);
+    CHECK_THROWS_WITH_AS((void)nn::query_normalization_of("gray", "weights 'm.safetensors'"),
+                         doctest::Contains("weights 'm.safetensors': metadata "
+                                           "'query_normalization' is 'gray'"),
+                         config_error);
+}

@@ -299,6 +299,13 @@ TEST_CASE("random mini weights: shapes, viewport outputs and input errors") {
     CHECK(loc.localize(wide, 1.5).candidates.size() == 3);
 
     CHECK_THROWS_AS((void)loc.localize(geometry::ImageU8{}, 1.0), shape_error);
+    for (const auto& [w_px, h_px] : {std::pair{1, 1}, std::pair{400, 20}}) {
+        const geometry::ImageU8 tiny{w_px, h_px, 3,
+                                     std::vector<std::uint8_t>(std::size_t(w_px) * h_px * 3, 128)};
+        CHECK_THROWS_WITH_AS((void)loc.localize(tiny, 1.0),
+                             doctest::Contains("too small to localize (at least 32 pixels"),
+                             shape_error);
+    }
     CHECK_THROWS_AS((void)loc.localize(img, 0.0), config_error);
     CHECK_THROWS_AS((void)loc.localize(img, pi), config_error);
     localize::Localizer<Mini> no_scene(w, refs);

@@ -4,12 +4,12 @@
 /// and timings; `--json` writes the report (see localize/evaluation.hpp).
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <memory>
 #include <optional>
 #include <string>
 #include <vector>
 
+#include <spvloc/core/file.hpp>
 #include <spvloc/core/parallel.hpp>
 #include <spvloc/io/safetensors.hpp>
 #include <spvloc/localize.hpp>
@@ -124,10 +124,7 @@ int run(const Args& args) {
     std::printf("%s", loc::format_report(report).c_str());
     if (args.has("json")) {
         const std::string path = args.str("json");
-        std::ofstream out(path);
-        out << loc::report_json(report).dump(2) << '\n';
-        if (!out)
-            throw spvloc::io_error(path + ": cannot write the JSON report");
+        spvloc::write_file_atomic(path, loc::report_json(report).dump(2) + "\n");
     }
     return 0;
 }

@@ -17,6 +17,7 @@
 #include <stb/stb_image_write.h>
 
 #include <spvloc/core/error.hpp>
+#include <spvloc/core/file.hpp>
 #include <spvloc/geometry/perspective_crop.hpp>
 
 namespace spvloc::io {
@@ -36,6 +37,10 @@ using Image = geometry::ImageU8;
     img.pixels.assign(std::size_t(width) * std::size_t(height) * std::size_t(channels), 0);
     return img;
 }
+
+/// The largest image read_image_rgb decodes (134 MP, 402 MB as RGB): a few bytes of PNG or JPEG
+/// header can declare gigapixels, and decoding would allocate them before noticing anything.
+inline constexpr std::uint64_t max_image_pixels = std::uint64_t(1) << 27;
 
 /// Throws format_error when a PNG file declares a chunk longer than the bytes that follow it:
 /// stb would first allocate the declared size (up to 4 GB) and only then notice the truncation.
@@ -66,6 +71,10 @@ inline void check_png_chunks(const std::string& path) {
     if (w <= 0 || h <= 0)
         throw format_error(path + ": image has no pixels (" + std::to_string(h) + "x" +
                            std::to_string(w) + ")");
+    if (std::uint64_t(w) * std::uint64_t(h) > max_image_pixels)
+        throw format_error(path + ": image is " + std::to_string(h) + "x" + std::to_string(w) +
+                           ", more than the " + std::to_string(max_image_pixels / 1000000) +
+                           " megapixels spvloc reads");
     check_png_chunks(path);
     // stbi_load converts 16-bit to 8-bit and any channel count to the requested 3.
     unsigned char* data = stbi_load(path.c_str(), &w, &h, &c, 3);
@@ -97,12 +106,18 @@ inline void write_image(const std::string& path, const Image& img) {
         return true;
     };
     const bool jpg = ends_with(".jpg") || ends_with(".jpeg");
-    const int ok = jpg ? stbi_write_jpg(path.c_str(), img.width, img.height, img.channels,
-                                        img.pixels.data(), 95)
-                       : stbi_write_png(path.c_str(), img.width, img.height, img.channels,
-                                        img.pixels.data(), img.width * img.channels);
+    std::string bytes; // encoded in memory, then written atomically
+    const auto append = [](void* context, void* data, int size) {
+        static_cast<std::string*>(context)->append(static_cast<const char*>(data),
+                                                   std::size_t(size));
+    };
+    const int ok = jpg ? stbi_write_jpg_to_func(append, &bytes, img.width, img.height, img.channels,
+                                                img.pixels.data(), 95)
+                       : stbi_write_png_to_func(append, &bytes, img.width, img.height, img.channels,
+                                                img.pixels.data(), img.width * img.channels);
     if (!ok)
-        throw io_error(path + ": cannot write image");
+        throw io_error(path + ": cannot encode image");
+    write_file_atomic(path, bytes);
 }
 
 } // namespace spvloc::io

@@ -22,6 +22,7 @@
 #include <nlohmann/json.hpp>
 
 #include <spvloc/core/error.hpp>
+#include <spvloc/core/file.hpp>
 #include <spvloc/tensor/weight_view.hpp>
 
 namespace spvloc::io {
@@ -259,16 +260,14 @@ inline void write_safetensors(const std::filesystem::path& path,
     }
     std::string header = j.dump();
     header.append((8 - header.size() % 8) % 8, ' ');
-    std::ofstream f(path, std::ios::binary);
-    if (!f)
-        throw io_error("safetensors: cannot create '" + path.string() + "'");
+    AtomicFile file(path);
+    std::ostream& f = file.stream();
     const std::uint64_t len = header.size();
     f.write(reinterpret_cast<const char*>(&len), 8);
     f.write(header.data(), std::streamsize(header.size()));
     for (const auto& t : tensors)
         f.write(reinterpret_cast<const char*>(t.data.data()), std::streamsize(4 * t.data.size()));
-    if (!f)
-        throw io_error("safetensors: cannot write '" + path.string() + "'");
+    file.commit();
 }
 
 } // namespace spvloc::io

@@ -185,6 +185,10 @@ refinement_position(const scene::Scene& scene, const Eigen::Vector3d& estimate_m
     return {{best_xy.x(), best_xy.y(), p.z()}, room};
 }
 
+/// A photo narrower or lower than this carries too little of the room to localize: the
+/// localizer refuses it rather than returning a pose for it (a 1×1 image used to get one).
+inline constexpr int min_query_side_px = 32;
+
 /// Localizes photos against one ReferenceSet with network configuration `Config`.
 template <nn::NetworkConfig Config> class Localizer {
   public:
@@ -253,7 +257,8 @@ template <nn::NetworkConfig Config> class Localizer {
                                " re-ranks by refinement, but refine_iterations is 0");
         LocalizeResult res;
         const auto t0 = clock::now();
-        const tensor::Tensor<float> input = preprocess_query(image, Config::query_size);
+        const tensor::Tensor<float> input =
+            preprocess_query(image, Config::query_size, net_.query_normalization());
         res.fov_rad = padded_camera(camera).horizontal_fov_rad();
         const auto t1 = clock::now();
         net_.encode_query(input.view(), query_);
@@ -321,6 +326,10 @@ template <nn::NetworkConfig Config> class Localizer {
         if (image.width <= 0 || image.height <= 0 || image.pixels.empty())
             throw shape_error("query image is empty (" + std::to_string(image.height) + "x" +
                               std::to_string(image.width) + ")");
+        if (std::min(image.width, image.height) < min_query_side_px)
+            throw shape_error("query image is " + std::to_string(image.height) + "x" +
+                              std::to_string(image.width) + ": too small to localize (at least " +
+                              std::to_string(min_query_side_px) + " pixels a side)");
     }
 
     static Eigen::Vector3d row(const tensor::Tensor<float, 2>& t, int i) {

@@ -1,9 +1,11 @@
 // SPDX-License-Identifier: Apache-2.0
 /// @file Query preprocessing (reference section 7.5): an 8-bit RGB photo becomes the network's
-/// (1, 3, S, S) ImageNet-normalised input. Non-square photos are zero-padded to a square first
-/// (the reference pads its 16:9 queries with zeros), centred, then resized with an antialiased
-/// bilinear (triangle) filter as torchvision Resize(antialias=True) and PIL do. Padding happens
-/// after normalisation, so padded pixels are 0 in network units (the ImageNet mean colour).
+/// (1, 3, S, S) normalised input. Non-square photos are zero-padded to a square first (the
+/// reference pads its 16:9 queries with zeros), centred, then resized with an antialiased
+/// bilinear (triangle) filter as torchvision Resize(antialias=True) and PIL do. The weights say
+/// which normalisation (nn::QueryNormalization): ImageNet's happens before padding, so padded
+/// pixels are 0 in network units (the ImageNet mean colour); per-image standardisation pads with
+/// the photo's mean colour and standardises after the resize, as training does.
 #pragma once
 
 #include <algorithm>
@@ -14,6 +16,7 @@
 #include <spvloc/core/error.hpp>
 #include <spvloc/geometry/perspective_crop.hpp>
 #include <spvloc/geometry/pinhole.hpp>
+#include <spvloc/nn/weights.hpp>
 #include <spvloc/tensor/tensor.hpp>
 
 namespace spvloc::localize {
@@ -21,6 +24,9 @@ namespace spvloc::localize {
 /// ImageNet channel means and standard deviations (torchvision).
 inline constexpr std::array<float, 3> imagenet_mean{0.485f, 0.456f, 0.406f};
 inline constexpr std::array<float, 3> imagenet_std{0.229f, 0.224f, 0.225f};
+/// Per-image standardisation divides by at least this standard deviation ([0, 1] units), so
+/// that a nearly flat photo is not blown up into noise (spvloc_train.data.normalise_query).
+inline constexpr float per_image_std_floor = 0.02f;
 
 /// Per output sample: first input index and normalised weights of the antialiased triangle
 /// filter (PIL's ImagingResample with the bilinear filter, support = max(in/out, 1)).
@@ -62,41 +68,6 @@ struct ResampleTaps {
     return t;
 }
 
-/// Antialiased bilinear resize of a planar float image (channels × h × w) to out_h × out_w,
-/// separable (horizontal pass, then vertical), as torchvision's antialiased tensor resize.
-[[nodiscard]] inline std::vector<float> resize_antialias(const std::vector<float>& planes,
-                                                         int channels, int h, int w, int out_h,
-                                                         int out_w) {
-    const ResampleTaps tx = resample_taps(w, out_w), ty = resample_taps(h, out_h);
-    std::vector<float> mid(std::size_t(channels) * std::size_t(h) * std::size_t(out_w));
-    for (int c = 0; c < channels; ++c)
-        for (int r = 0; r < h; ++r) {
-            const float* src = planes.data() + (std::size_t(c) * h + std::size_t(r)) * w;
-            float* dst = mid.data() + (std::size_t(c) * h + std::size_t(r)) * out_w;
-            for (int o = 0; o < out_w; ++o) {
-                const float* wt = tx.weights.data() + std::size_t(o) * std::size_t(tx.max_taps);
-                float s = 0.0f;
-                for (int k = 0; k < tx.count[std::size_t(o)]; ++k)
-                    s += wt[k] * src[tx.first[std::size_t(o)] + k];
-                dst[o] = s;
-            }
-        }
-    std::vector<float> out(std::size_t(channels) * std::size_t(out_h) * std::size_t(out_w));
-    for (int c = 0; c < channels; ++c)
-        for (int o = 0; o < out_h; ++o) {
-            float* dst = out.data() + (std::size_t(c) * out_h + std::size_t(o)) * out_w;
-            const float* wt = ty.weights.data() + std::size_t(o) * std::size_t(ty.max_taps);
-            for (int k = 0; k < ty.count[std::size_t(o)]; ++k) {
-                const float* src =
-                    mid.data() +
-                    (std::size_t(c) * h + std::size_t(ty.first[std::size_t(o)] + k)) * out_w;
-                for (int x = 0; x < out_w; ++x)
-                    dst[x] += wt[k] * src[x];
-            }
-        }
-    return out;
-}
-
 /// Offsets (columns, rows) of the photo inside its zero-padded square of side max(W, H).
 struct SquarePadding {
     int side = 0;
@@ -119,10 +90,16 @@ struct SquarePadding {
     return geometry::PinholeCamera::from_k(k, p.side, p.side);
 }
 
-/// The network input (1, 3, size, size) of an 8-bit RGB photo: ImageNet-normalised, zero-padded
-/// to a centred square, antialiased resize. Throws shape_error for an empty or non-RGB image.
-[[nodiscard]] inline tensor::Tensor<float> preprocess_query(const geometry::ImageU8& image,
-                                                            int size) {
+/// The network input (1, 3, size, size) of an 8-bit RGB photo: zero-padded to a centred square,
+/// antialiased resize, normalised as `normalization` says. per_image standardises each channel
+/// over the photo's part of the resized square (all of it for a square photo, as the training
+/// queries are). The padded square is never built: the separable resize reads the photo and the
+/// padding value directly (horizontal pass over the photo's rows, side × size floats per channel;
+/// padding rows are constant), so memory stays O(max(W, H) · size) for any aspect ratio.
+/// Throws shape_error for an empty or non-RGB image.
+[[nodiscard]] inline tensor::Tensor<float>
+preprocess_query(const geometry::ImageU8& image, int size,
+                 nn::QueryNormalization normalization = nn::QueryNormalization::imagenet) {
     if (image.width <= 0 || image.height <= 0 || image.channels != 3 ||
         image.pixels.size() != std::size_t(image.width) * std::size_t(image.height) * 3)
         throw shape_error("query image: " + std::to_string(image.height) + "x" +
@@ -131,21 +108,86 @@ struct SquarePadding {
                           " bytes is not a non-empty RGB image");
     if (size <= 0)
         throw shape_error("query size " + std::to_string(size) + " must be positive");
+    const bool per_image = normalization == nn::QueryNormalization::per_image;
     const SquarePadding pad = square_padding(image.width, image.height);
-    const std::size_t side = std::size_t(pad.side);
-    std::vector<float> planes(3 * side * side, 0.0f);
+    // Input values: ImageNet-normalised pixels padded with 0 (the ImageNet mean colour), or raw
+    // [0, 1] pixels padded with the photo's mean colour (standardised after the resize).
+    std::array<float, 3> fill{0.0f, 0.0f, 0.0f}, offset{0.0f, 0.0f, 0.0f}, scale{1.0f, 1.0f, 1.0f};
+    if (per_image) {
+        std::array<double, 3> sum{};
+        for (std::size_t i = 0; i < image.pixels.size(); ++i)
+            sum[i % 3] += image.pixels[i];
+        const double n = double(image.width) * image.height;
+        for (std::size_t ch = 0; ch < 3; ++ch)
+            fill[ch] = float(sum[ch] / n / 255.0);
+    } else {
+        offset = imagenet_mean;
+        scale = {1.0f / imagenet_std[0], 1.0f / imagenet_std[1], 1.0f / imagenet_std[2]};
+    }
+    const ResampleTaps tx = resample_taps(pad.side, size), ty = resample_taps(pad.side, size);
+    const std::size_t n_out = std::size_t(size) * std::size_t(size);
+    // Horizontal pass over the photo's rows (padded rows are `fill` after it).
+    std::vector<float> mid(3 * std::size_t(image.height) * std::size_t(size));
     for (int r = 0; r < image.height; ++r)
-        for (int c = 0; c < image.width; ++c)
-            for (int ch = 0; ch < 3; ++ch) {
-                const float v = image.at(c, r, ch) / 255.0f;
-                planes[(std::size_t(ch) * side + std::size_t(r + pad.top)) * side +
-                       std::size_t(c + pad.left)] =
-                    (v - imagenet_mean[std::size_t(ch)]) / imagenet_std[std::size_t(ch)];
+        for (int o = 0; o < size; ++o) {
+            const float* wt = tx.weights.data() + std::size_t(o) * std::size_t(tx.max_taps);
+            std::array<float, 3> acc{};
+            for (int k = 0; k < tx.count[std::size_t(o)]; ++k) {
+                const int c = tx.first[std::size_t(o)] + k - pad.left;
+                for (std::size_t ch = 0; ch < 3; ++ch)
+                    acc[ch] +=
+                        wt[k] * (c >= 0 && c < image.width
+                                     ? (image.at(c, r, int(ch)) / 255.0f - offset[ch]) * scale[ch]
+                                     : fill[ch]);
             }
-    const std::vector<float> out =
-        pad.side == size ? planes : resize_antialias(planes, 3, pad.side, pad.side, size, size);
+            for (std::size_t ch = 0; ch < 3; ++ch)
+                mid[(ch * std::size_t(image.height) + std::size_t(r)) * std::size_t(size) +
+                    std::size_t(o)] = acc[ch];
+        }
+    // Vertical pass.
     tensor::Tensor<float> t(tensor::Shape4{1, 3, size, size});
-    std::copy(out.begin(), out.end(), t.data());
+    float* out = t.data();
+    for (std::size_t ch = 0; ch < 3; ++ch)
+        for (int o = 0; o < size; ++o) {
+            float* dst = out + ch * n_out + std::size_t(o) * std::size_t(size);
+            const float* wt = ty.weights.data() + std::size_t(o) * std::size_t(ty.max_taps);
+            for (int k = 0; k < ty.count[std::size_t(o)]; ++k) {
+                const int r = ty.first[std::size_t(o)] + k - pad.top;
+                if (r < 0 || r >= image.height) {
+                    for (int x = 0; x < size; ++x)
+                        dst[x] += wt[k] * fill[ch];
+                    continue;
+                }
+                const float* src = mid.data() + (ch * std::size_t(image.height) + std::size_t(r)) *
+                                                    std::size_t(size);
+                for (int x = 0; x < size; ++x)
+                    dst[x] += wt[k] * src[x];
+            }
+        }
+    if (per_image) {
+        // The photo's rows and columns in the resized square.
+        const double ratio = double(size) / pad.side;
+        const int r0 = int(std::floor(pad.top * ratio));
+        const int r1 = std::clamp(int(std::ceil((pad.top + image.height) * ratio)), r0 + 1, size);
+        const int c0 = int(std::floor(pad.left * ratio));
+        const int c1 = std::clamp(int(std::ceil((pad.left + image.width) * ratio)), c0 + 1, size);
+        for (std::size_t ch = 0; ch < 3; ++ch) {
+            float* p = out + ch * n_out;
+            double sum = 0.0, sum_sq = 0.0;
+            for (int r = r0; r < r1; ++r)
+                for (int c = c0; c < c1; ++c) {
+                    const double v = p[std::size_t(r) * std::size_t(size) + std::size_t(c)];
+                    sum += v;
+                    sum_sq += v * v;
+                }
+            const double n = double(r1 - r0) * (c1 - c0);
+            const double mean = sum / n;
+            const double sd = std::sqrt(std::max(sum_sq / n - mean * mean, 0.0));
+            const float inv = 1.0f / std::max(float(sd), per_image_std_floor);
+            for (std::size_t i = 0; i < n_out; ++i)
+                p[i] = (p[i] - float(mean)) * inv;
+        }
+    }
     return t;
 }
 

@@ -36,6 +36,7 @@
 #include <nlohmann/json.hpp>
 
 #include <spvloc/core/error.hpp>
+#include <spvloc/core/file.hpp>
 #include <spvloc/core/units.hpp>
 #include <spvloc/geometry/perspective_crop.hpp>
 #include <spvloc/geometry/pinhole.hpp>
@@ -384,13 +385,6 @@ inline std::uint64_t sample_seed(std::uint64_t seed, std::size_t scene, std::siz
     return (std::uint64_t(out[0]) << 32) | out[1];
 }
 
-inline void write_text(const std::filesystem::path& path, const std::string& text) {
-    std::ofstream out(path, std::ios::binary);
-    out << text;
-    if (!out)
-        throw io_error(path.string() + ": cannot write file");
-}
-
 inline void validate(const TestSetOptions& o) {
     if (o.fov_deg.empty())
         throw config_error("test set: at least one FoV is needed");
@@ -535,11 +529,10 @@ inline TestSetSummary generate_test_set(std::span<const std::filesystem::path> s
                             (dir / "rgb_rawlight.png").string(),
                             geometry::perspective_crop(rgb.view(), pose, deg_to_rad(fov),
                                                        options.image_size, options.image_size));
-                        testset_detail::write_text(
-                            dir / "camera_pose.txt",
-                            geometry::format_s3d_camera_pose(
-                                geometry::s3d_camera_from_pose(pose, half, half)) +
-                                "\n");
+                        write_file_atomic(dir / "camera_pose.txt",
+                                          geometry::format_s3d_camera_pose(
+                                              geometry::s3d_camera_from_pose(pose, half, half)) +
+                                              "\n");
                         rows.push_back(std::move(q));
                     }
                 }
@@ -558,7 +551,7 @@ inline TestSetSummary generate_test_set(std::span<const std::filesystem::path> s
                            std::to_string(scene_folders.size()) +
                            " scene(s); do the scene folders hold RGB panoramas of the furniture "
                            "level asked for?");
-    testset_detail::write_text(out / "testset.csv", test_set_csv(rows));
+    write_file_atomic(out / "testset.csv", test_set_csv(rows));
     nlohmann::ordered_json meta;
     meta["format"] = "spvloc-testset";
     meta["version"] = 1;
@@ -573,7 +566,7 @@ inline TestSetSummary generate_test_set(std::span<const std::filesystem::path> s
     meta["scenes"] = labels;
     meta["queries"] = summary.queries;
     meta["rejected_samples"] = summary.rejected_samples;
-    testset_detail::write_text(out / "testset.json", meta.dump(2) + "\n");
+    write_file_atomic(out / "testset.json", meta.dump(2) + "\n");
     return summary;
 }
 

@@ -82,6 +82,8 @@ template <NetworkConfig Config> class SpvlocNetwork {
                 throw config_error(describe_source(source) + " are for architecture '" + *arch +
                                    "' but the network is configured as '" +
                                    std::string(Config::name) + "'");
+            query_normalization_ = query_normalization_of(source.metadata("query_normalization"),
+                                                          describe_source(source));
         }
         build();
         bind(Weights(source));
@@ -89,7 +91,12 @@ template <NetworkConfig Config> class SpvlocNetwork {
         plan();
     }
 
-    /// Encodes one ImageNet-normalised query (1, 3, S, S) into x1, x2, F, F̂ and F̃.
+    /// How the weights expect query photos to be normalised (localize::preprocess_query).
+    [[nodiscard]] QueryNormalization query_normalization() const noexcept {
+        return query_normalization_;
+    }
+
+    /// Encodes one normalised query (1, 3, S, S) into x1, x2, F, F̂ and F̃.
     void encode_query(tensor::View4<const float> image, QueryFeatures& q) {
         check_shape("query image", image.shape, {1, 3, query_size, query_size});
         q.x1.resize(x1_shape(image.shape));
@@ -630,6 +637,7 @@ template <NetworkConfig Config> class SpvlocNetwork {
     std::array<Linear, 5> mlp_; ///< fc1, fc2, fc3, fc4_1 (translation), fc4_2 (rotation)
     std::vector<std::array<float, 4>> anchors_;
     int max_batch_;
+    QueryNormalization query_normalization_ = QueryNormalization::imagenet;
     Workspace ws_;
 };
 

@@ -38,6 +38,25 @@ template <WeightSource S> [[nodiscard]] std::string describe_source(const S& sou
         return "weights";
 }
 
+/// How a query photo becomes network input, a property of the weights (metadata
+/// `query_normalization`, absent = imagenet): `imagenet` is the reference's fixed ImageNet mean
+/// and standard deviation; `per_image` shifts and scales each channel to zero mean and unit
+/// standard deviation over the photo, so that exposure, contrast and white balance do not
+/// change the input (beyond the reference: docs/training.md, "query normalisation").
+enum class QueryNormalization { imagenet, per_image };
+
+/// The normalisation a weight file's `query_normalization` metadata names (absent: imagenet).
+/// Throws config_error naming `source` for any other value.
+[[nodiscard]] inline QueryNormalization
+query_normalization_of(const std::optional<std::string>& value, const std::string& source) {
+    if (!value || *value == "imagenet")
+        return QueryNormalization::imagenet;
+    if (*value == "per_image")
+        return QueryNormalization::per_image;
+    throw config_error(source + ": metadata 'query_normalization' is '" + *value +
+                       "', expected 'imagenet' or 'per_image'");
+}
+
 /// Type-erased WeightSource plus a name prefix, so that layers bind without being templates.
 class Weights {
   public:

@@ -19,6 +19,7 @@
 #include <nlohmann/json.hpp>
 
 #include <spvloc/core/error.hpp>
+#include <spvloc/core/file.hpp>
 #include <spvloc/core/units.hpp>
 #include <spvloc/scene/builder.hpp>
 #include <spvloc/scene/scene.hpp>
@@ -124,12 +125,6 @@ inline json parse_file(const std::filesystem::path& path) {
         std::replace(msg.begin(), msg.end(), '\n', ' ');
         throw format_error(path.string() + ": malformed JSON: " + msg);
     }
-}
-
-inline void write_file(const std::filesystem::path& path, const std::string& text) {
-    std::ofstream out(path, std::ios::binary);
-    if (!out || !(out << text))
-        throw io_error(path.string() + ": cannot write file");
 }
 
 inline SemanticClass plane_class(const Reader& r, const std::string& type,
@@ -480,7 +475,7 @@ inline Material material_from(const Reader& r, const json& j, const std::string&
 
 /// Writes annotation_3d.json.
 inline void write_annotation(const Scene& scene, const std::filesystem::path& path) {
-    s3d_detail::write_file(path, annotation_json(scene).dump());
+    write_file_atomic(path, annotation_json(scene).dump());
 }
 
 /// bbox_3d.json of the scene's furniture (Structured3D layout, mm; adds our `category`).
@@ -687,10 +682,9 @@ inline void write_scene(const Scene& scene, const std::filesystem::path& folder)
         throw io_error(folder.string() + ": cannot create folder: " + ec.message());
     write_annotation(scene, folder / "annotation_3d.json");
     if (!scene.objects.empty())
-        s3d_detail::write_file(folder / "bbox_3d.json", objects_json(scene).dump());
+        write_file_atomic(folder / "bbox_3d.json", objects_json(scene).dump());
     if (scene.appearance.present)
-        s3d_detail::write_file(folder / "appearance.json",
-                               appearance_json(scene.appearance).dump(1));
+        write_file_atomic(folder / "appearance.json", appearance_json(scene.appearance).dump(1));
     for (const auto& pano : scene.panoramas) {
         const fs::path dir = panorama_dir(folder, pano);
         fs::create_directories(dir, ec);
@@ -700,7 +694,7 @@ inline void write_scene(const Scene& scene, const std::filesystem::path& folder)
         text.precision(17);
         text << m_to_mm(pano.position_m.x()) << ' ' << m_to_mm(pano.position_m.y()) << ' '
              << m_to_mm(pano.position_m.z()) << '\n';
-        s3d_detail::write_file(dir / "camera_xyz.txt", text.str());
+        write_file_atomic(dir / "camera_xyz.txt", text.str());
     }
 }
 

@@ -69,9 +69,11 @@ def safetensors(metadata):
 write("unknown_architecture.safetensors", safetensors({"architecture": "alexnet"}))
 write("no_architecture.safetensors", safetensors({}))
 write("mini_without_weights.safetensors", safetensors({"architecture": "mini"}))
-# Images: 0 pixels wide, 1 pixel, 8-bit grayscale, 16-bit grayscale, truncated.
+# Images: 0 pixels wide, 1 pixel, a 144 MP header, 8-bit grayscale, 16-bit grayscale, truncated.
 write("zero_width.png", png(0, 4, 8, 2, [b""] * 4))
 write("one_pixel.png", png(1, 1, 8, 2, [b"\x80\x40\x20"]))
+# A header declaring 12000x12000 RGB (144 MP, within stb's own 1 GB limit) and no pixel data.
+write("huge_header.png", png(12000, 12000, 8, 2, []))
 gray8 = png(16, 8, 8, 0, [bytes((x * 16 + y) % 256 for x in range(16)) for y in range(8)])
 write("gray8.png", gray8)
 gray16 = png(16, 8, 16, 0, [b"".join(struct.pack(">H", x * 4096 + y) for x in range(16))
