@@ -103,6 +103,24 @@ template <class Config> void BM_localize(benchmark::State& state) {
     state.counters["pose_ms"] = r.timing.pose_ms;
 }
 
+/// Query preprocessing of a camera photo (W × H from the arguments) into the mini input, with
+/// the ImageNet (0) or per-image (1) normalisation.
+void BM_preprocess_query(benchmark::State& state) {
+    const int w = int(state.range(0)), h = int(state.range(1));
+    geometry::ImageU8 photo{w, h, 3, std::vector<std::uint8_t>(std::size_t(w) * h * 3)};
+    for (std::size_t i = 0; i < photo.pixels.size(); ++i)
+        photo.pixels[i] = std::uint8_t((i * 2654435761u) >> 24);
+    const auto normalization =
+        state.range(2) ? nn::QueryNormalization::per_image : nn::QueryNormalization::imagenet;
+    for (auto _ : state)
+        benchmark::DoNotOptimize(localize::preprocess_query(photo, 128, normalization));
+}
+
+BENCHMARK(BM_preprocess_query)
+    ->Args({1920, 1080, 0})
+    ->Args({1920, 1080, 1})
+    ->Args({4032, 3024, 0})
+    ->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_prepare<nn::MiniConfig>)->Unit(benchmark::kMillisecond)->Iterations(3);
 BENCHMARK(BM_localize<nn::MiniConfig>)
     ->Arg(10)
