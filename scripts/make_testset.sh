@@ -21,8 +21,10 @@ mkdir -p "$data"
 scenes=()
 for ((i = 0; i < homes; ++i)); do
   s=$((base + i))
-  [[ -f "$data/home_$s/annotation_3d.json" ]] ||
+  if [[ ! -f "$data/home_$s/annotation_3d.json" ]]; then
+    rm -rf "$data/home_$s" # an interrupted earlier run's part of it
     "$spvloc" synth --seed "$s" --furnished --out "$data/home_$s" >/dev/null
+  fi
   scenes+=("$data/home_$s")
 done
 [[ -f "$set_dir/testset.csv" ]] ||

@@ -40,9 +40,9 @@ class Args {
                     options_[key.substr(0, eq)] = key.substr(eq + 1);
                 } else if (flags.count(key)) {
                     flags_.insert(key);
+                } else if (i + 1 >= argv.size()) {
+                    without_value_ = key; // allow_only() says first whether it is known at all
                 } else {
-                    if (i + 1 >= argv.size())
-                        throw usage_error("option --" + key + " needs a value");
                     options_[key] = argv[++i];
                 }
             } else {
@@ -85,6 +85,14 @@ class Args {
             throw usage_error("--" + name + " expects an integer, got '" + text + "'");
         return value;
     }
+    /// An integer option in [lo, hi], or throws usage_error naming the option and the bounds.
+    [[nodiscard]] long integer(const std::string& name, long fallback, long lo, long hi) const {
+        const long value = integer(name, fallback);
+        if (value < lo || value > hi)
+            throw usage_error("--" + name + " must be in [" + std::to_string(lo) + ", " +
+                              std::to_string(hi) + "], got " + std::to_string(value));
+        return value;
+    }
 
     /// Comma-separated finite numbers ("1.0,2,3"), exactly `count` of them.
     [[nodiscard]] std::vector<double> numbers(const std::string& name, std::size_t count) const {
@@ -103,7 +111,8 @@ class Args {
         return out;
     }
 
-    /// Rejects options the subcommand does not know, naming the first one.
+    /// Rejects options the subcommand does not know, naming the first one, then a last option
+    /// without its value.
     void allow_only(const std::set<std::string>& names) const {
         for (auto& [key, value] : options_)
             if (!names.count(key))
@@ -111,6 +120,11 @@ class Args {
         for (auto& key : flags_)
             if (!names.count(key))
                 throw usage_error("unknown option --" + key);
+        if (!without_value_.empty()) {
+            if (!names.count(without_value_))
+                throw usage_error("unknown option --" + without_value_);
+            throw usage_error("option --" + without_value_ + " needs a value");
+        }
     }
 
   private:
@@ -125,6 +139,7 @@ class Args {
     std::vector<std::string> positional_;
     std::map<std::string, std::string> options_;
     std::set<std::string> flags_;
+    std::string without_value_; ///< a last `--key` with nothing after it
 };
 
 /// Applies `--threads N` when given: N in [1, 4 x this machine's CPUs] (libgomp crashes on

@@ -55,6 +55,10 @@ inline const std::set<std::string> grid_options{"grid", "grid-step", "height"};
     }
 }
 
+/// Bounds of --top (the localizer keeps at most every reference anyway) and --refine (each
+/// iteration renders a panorama and reruns the network per candidate).
+inline constexpr long max_top = 1000, max_refine = 20;
+
 /// Ranking options shared by localize and eval (names of the flags).
 inline const std::set<std::string> ranking_options{"top", "refine", "refine-candidates",
                                                    "candidate-spacing"};
@@ -64,14 +68,10 @@ inline const std::set<std::string> ranking_options{"top", "refine", "refine-cand
 /// --candidate-spacing D (default 0: the top N are at least D metres apart in the floor plane).
 [[nodiscard]] inline localize::LocalizeOptions ranking_from_args(const Args& args) {
     localize::LocalizeOptions o;
-    o.top_n = int(args.integer("top", 3));
-    o.refine_iterations = int(args.integer("refine", 0));
+    o.top_n = int(args.integer("top", 3, 1, max_top));
+    o.refine_iterations = int(args.integer("refine", 0, 0, max_refine));
     o.refine_candidates = int(args.integer("refine-candidates", 1));
     o.candidate_spacing_m = args.number("candidate-spacing", 0.0);
-    if (o.top_n < 1)
-        throw usage_error("--top must be at least 1");
-    if (o.refine_iterations < 0)
-        throw usage_error("--refine must be at least 0");
     if (o.refine_candidates < 1 || o.refine_candidates > o.top_n)
         throw usage_error("--refine-candidates must lie in [1, --top = " + std::to_string(o.top_n) +
                           "]");

@@ -2,6 +2,7 @@
 /// @file Entry point of the spvloc CLI: dispatches to the registered subcommands.
 #include <cstdio>
 #include <exception>
+#include <new>
 
 #include "cli.hpp"
 
@@ -40,6 +41,12 @@ int main(int argc, char** argv) {
         std::fprintf(stderr, "spvloc %s: %s\nusage: spvloc %s\n", name.c_str(), e.what(),
                      command.usage.c_str());
         return 2;
+    } catch (const std::bad_alloc&) {
+        std::fprintf(stderr,
+                     "spvloc %s: error: out of memory: the inputs or options ask for more memory "
+                     "than this machine has\n",
+                     name.c_str());
+        return 1;
     } catch (const std::exception& e) {
         std::fprintf(stderr, "spvloc %s: error: %s\n", name.c_str(), e.what());
         return 1;

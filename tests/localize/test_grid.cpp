@@ -111,6 +111,23 @@ TEST_CASE("a scene without floors is refused") {
                          doctest::Contains("no room with a floor"), config_error);
 }
 
+TEST_CASE("a grid too large to test is refused with its size, in both schemes") {
+    // A 2 km square room: (2000 / 1.2)^2 = 2.8 million lattice positions.
+    scene::SceneBuilder b;
+    const int f = b.add_horizontal(scene::SemanticClass::floor,
+                                   {{0, 0}, {2000, 0}, {2000, 2000}, {0, 2000}}, 0.0);
+    b.add_room(1, "hangar", {f});
+    for (const auto scheme : {localize::GridScheme::global, localize::GridScheme::rooms}) {
+        localize::GridSpec spec = localize::reference_grid;
+        spec.scheme = scheme;
+        CHECK_THROWS_WITH_AS((void)localize::make_grid(b.scene(), spec),
+                             doctest::Contains("more than the 1000000 a grid may test"),
+                             config_error);
+        spec.step_mm = 5000; // 400 x 400 positions: fine
+        CHECK(!localize::make_grid(b.scene(), spec).empty());
+    }
+}
+
 TEST_CASE("antialiased resize weights match PIL's triangle filter") {
     // Downscaling by 2: taps (1, 3, 3, 1)/8 around each output centre, clipped at the border.
     const auto t = localize::resample_taps(8, 4);

@@ -331,6 +331,7 @@ TEST_CASE("CLI fixtures: weights, a home, a home without floors and query photos
     io::write_image((dir / "queries" / "b.jpg").string(),
                     photo(home, at + Eigen::Vector3d(0.2, 0, 0), 90));
     std::ofstream(dir / "empty.png").close();
+    std::ofstream(dir / "batch.txt") << "query.png\nempty.png\nqueries/a.png\n"; // one bad
     scene::SceneBuilder b;
     const int w = b.add_wall({0, 0}, {3, 0}, 2.5);
     const int c =

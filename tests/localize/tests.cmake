@@ -19,6 +19,7 @@ if(SPVLOC_BUILD_TOOLS)
     "batch_folder|\"image\":\".*a.png\".*\n.*\"image\":\".*b.jpg\"|--cache^${loc_cli}/cache_a.safetensors^--model^${loc_cli}/mini_a.safetensors^--images^${loc_cli}/queries^--fov^60^--json"
     "unreadable_image|error: .*missing.png: cannot read image|--cache^${loc_cli}/cache_a.safetensors^--model^${loc_cli}/mini_a.safetensors^--image^${loc_cli}/missing.png^--fov^90"
     "empty_image|error: .*empty.png: cannot read image|--cache^${loc_cli}/cache_a.safetensors^--model^${loc_cli}/mini_a.safetensors^--image^${loc_cli}/empty.png^--fov^90"
+    "batch_goes_on|localize: error: .*empty.png: cannot read image.*queries/a.png.*1 of 3 images failed|--cache^${loc_cli}/cache_a.safetensors^--model^${loc_cli}/mini_a.safetensors^--list^${loc_cli}/batch.txt^--fov^90^--json"
     "fov_missing|missing required option --fov|--cache^${loc_cli}/cache_a.safetensors^--model^${loc_cli}/mini_a.safetensors^--image^${loc_cli}/query.png"
     "fov_out_of_range|--fov 180.0+ must lie in \\(0, 180\\)|--cache^${loc_cli}/cache_a.safetensors^--model^${loc_cli}/mini_a.safetensors^--image^${loc_cli}/query.png^--fov^180"
     "cache_other_model|error: reference cache .*does not match: model fingerprint|--cache^${loc_cli}/cache_a.safetensors^--model^${loc_cli}/mini_b.safetensors^--image^${loc_cli}/query.png^--fov^90"

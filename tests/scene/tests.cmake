@@ -1,8 +1,12 @@
 # CLI checks of the scene commands (binary from the spvloc_cli target).
 if(SPVLOC_BUILD_TOOLS)
   set(scene_cli_out ${SPVLOC_TEST_OUTPUT_DIR}/scene_cli)
+  # synth refuses a folder that holds files (an earlier run's home): start from none.
+  add_test(NAME scene_cli_synth_clean COMMAND ${CMAKE_COMMAND} -E rm -rf ${scene_cli_out}/home5)
+  set_tests_properties(scene_cli_synth_clean PROPERTIES FIXTURES_SETUP scene_cli_fresh)
   add_test(NAME scene_cli_synth
     COMMAND $<TARGET_FILE:spvloc_cli> synth --seed 5 --out ${scene_cli_out}/home5 --furnished)
+  set_tests_properties(scene_cli_synth PROPERTIES FIXTURES_REQUIRED scene_cli_fresh)
   add_test(NAME scene_cli_info_synth COMMAND $<TARGET_FILE:spvloc_cli> info ${scene_cli_out}/home5 --json)
   set_tests_properties(scene_cli_info_synth PROPERTIES DEPENDS scene_cli_synth
     PASS_REGULAR_EXPRESSION "\"floor_area_m2\": [0-9.]+.*\"panoramas\": [1-9]"

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 /// @file `spvloc render`: semantic, depth, normal or photo-like RGB images of a scene, as an
 /// equirectangular panorama or (with --yaw/--pitch/--roll/--fov) a perspective view.
+#include <cstdint>
 #include <cstdio>
 #include <filesystem>
 #include <string>
@@ -35,6 +36,10 @@ std::pair<int, int> parse_size(const std::string& text) {
     }
     if (h <= 0 || w <= 0)
         throw usage_error("--size " + text + ": height and width must be positive");
+    if (std::uint64_t(h) * std::uint64_t(w) > spvloc::io::max_image_pixels)
+        throw usage_error("--size " + text + ": more than the " +
+                          std::to_string(spvloc::io::max_image_pixels / 1000000) +
+                          " megapixels spvloc writes or reads");
     return {h, w};
 }
 

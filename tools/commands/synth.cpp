@@ -23,6 +23,13 @@ const spvloc::cli::Registrar registrar{
          if (seed < 0)
              throw spvloc::cli::usage_error("--seed expects a non-negative integer");
          const std::string out = args.str("out");
+         // Panoramas of an earlier home in the folder would mix into this one.
+         std::error_code ec;
+         if (std::filesystem::exists(out, ec) &&
+             !(std::filesystem::is_directory(out, ec) && std::filesystem::is_empty(out, ec)))
+             throw spvloc::cli::usage_error("--out " + out +
+                                            " exists and is not an empty folder (synth writes a "
+                                            "whole home; remove it or name a new folder)");
          const spvloc::scene::Scene scene = spvloc::scene::generate_home(
              std::uint64_t(seed), {.furnished = args.flag("furnished")});
          spvloc::scene::write_scene(scene, out);

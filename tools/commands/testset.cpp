@@ -4,6 +4,7 @@
 #include <charconv>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <string>
 #include <system_error>
 #include <vector>
@@ -44,14 +45,19 @@ int run(const Args& args) {
         throw usage_error("expected at least one SCENE folder");
     spvloc::localize::TestSetOptions options;
     options.fov_deg = parse_fovs(args.str("fov"));
-    options.pitch_range_deg = int(args.integer("pitch-range", options.pitch_range_deg));
-    options.roll_range_deg = int(args.integer("roll-range", options.roll_range_deg));
+    // Integers beyond int would wrap into valid-looking values; the library checks the ranges.
+    const auto int_option = [&](const char* name, int fallback) {
+        return int(args.integer(name, fallback, std::numeric_limits<int>::min(),
+                                std::numeric_limits<int>::max()));
+    };
+    options.pitch_range_deg = int_option("pitch-range", options.pitch_range_deg);
+    options.roll_range_deg = int_option("roll-range", options.roll_range_deg);
     const long seed = args.integer("seed", 0);
     if (seed < 0)
         throw usage_error("--seed must be non-negative, got " + std::to_string(seed));
     options.seed = std::uint64_t(seed);
-    options.per_pano = int(args.integer("per-pano", options.per_pano));
-    options.image_size = int(args.integer("size", options.image_size));
+    options.per_pano = int_option("per-pano", options.per_pano);
+    options.image_size = int_option("size", options.image_size);
     const std::string furniture = args.str("furniture", "full");
     if (furniture == "full")
         options.furniture = spvloc::localize::FurnitureLevel::full;

@@ -71,7 +71,7 @@ struct GridOverrides {
     const auto to_mm = [](double m, const char* what, double min_m) {
         if (!std::isfinite(m) || m < min_m || m > 1e4)
             throw config_error(std::string("grid ") + what + " " + std::to_string(m) +
-                               " m is out of range (at least " + std::to_string(min_m) + " m)");
+                               " m is out of range [" + std::to_string(min_m) + ", 10000] m");
         return int(std::lround(m * 1e3));
     };
     if (o.scheme)
@@ -122,6 +122,24 @@ inline double segment_distance(const Eigen::Vector2d& p, const Eigen::Vector2d& 
     return (a + t * ab - p).norm();
 }
 
+/// The most lattice positions one grid may test (a 1.2 km square at the default 1.2 m step): a
+/// floor plan kilometres wide would otherwise run for hours or exhaust memory.
+inline constexpr double max_lattice_positions = 1e6;
+
+/// Throws config_error when a lattice of steps `step_x_m` × `step_y_m` over `width_m` × `depth_m`
+/// has more than max_lattice_positions positions, naming the sizes.
+inline void check_lattice(double width_m, double depth_m, double step_x_m, double step_y_m) {
+    const double n =
+        std::ceil(std::max(width_m, 0.0) / step_x_m) * std::ceil(std::max(depth_m, 0.0) / step_y_m);
+    if (!(n <= max_lattice_positions))
+        throw config_error("grid: a " + std::to_string(std::min(step_x_m, step_y_m)) +
+                           " m lattice over " + std::to_string(width_m) + " x " +
+                           std::to_string(depth_m) + " m is " + std::to_string(n) +
+                           " positions, more than the " +
+                           std::to_string(long(max_lattice_positions)) +
+                           " a grid may test (a larger --grid-step, or a smaller scene)");
+}
+
 /// Smallest distance from p to any edge of the loops.
 inline double wall_distance(const std::vector<std::vector<Eigen::Vector2d>>& loops,
                             const Eigen::Vector2d& p) {
@@ -163,6 +181,8 @@ inline double wall_distance(const std::vector<std::vector<Eigen::Vector2d>>& loo
     // In millimetres, as the reference's np.arange over integer mm.
     const double x0 = std::round(min_x * 1e3) + 600.0, x1 = std::round(max_x * 1e3) + 600.0;
     const double y0 = std::round(min_y * 1e3) + 600.0, y1 = std::round(max_y * 1e3) + 600.0;
+    detail::check_lattice((x1 - x0) * 1e-3, (y1 - y0) * 1e-3, spec.step_mm * 1e-3,
+                          spec.step_mm * 1e-3);
     for (double x = x0; x < x1; x += spec.step_mm)
         for (double y = y0; y < y1; y += spec.step_mm) {
             const int room = scene::room_at(scene, x * 1e-3, y * 1e-3);
@@ -203,6 +223,7 @@ inline double wall_distance(const std::vector<std::vector<Eigen::Vector2d>>& loo
     if (sext.x() > 0.0 && sext.y() > 0.0) {
         const double sx = std::min(0.5 * sext.x(), spec.step_mm * 1e-3);
         const double sy = std::min(0.5 * sext.y(), spec.step_mm * 1e-3);
+        detail::check_lattice(sext.x(), sext.y(), sx, sy);
         for (int i = 0; slo.x() + i * sx < shi.x() - 1e-9; ++i)
             for (int j = 0; slo.y() + j * sy < shi.y() - 1e-9; ++j) {
                 const Eigen::Vector2d p(slo.x() + i * sx, slo.y() + j * sy);
@@ -214,7 +235,9 @@ inline double wall_distance(const std::vector<std::vector<Eigen::Vector2d>>& loo
         return out;
     double best = -1.0;
     Eigen::Vector2d best_p = 0.5 * (lo + hi);
-    constexpr double fine_m = 0.02;
+    // A 2 cm search, coarser for floors too large for max_lattice_positions of them.
+    const double fine_m =
+        std::max(0.02, std::sqrt(extent.x() * extent.y() / detail::max_lattice_positions));
     for (double x = lo.x() + 0.5 * fine_m; x < hi.x(); x += fine_m)
         for (double y = lo.y() + 0.5 * fine_m; y < hi.y(); y += fine_m) {
             const Eigen::Vector2d p(x, y);

@@ -385,6 +385,9 @@ inline std::uint64_t sample_seed(std::uint64_t seed, std::size_t scene, std::siz
     return (std::uint64_t(out[0]) << 32) | out[1];
 }
 
+/// The most queries cut from one panorama (each is an image file).
+inline constexpr int max_per_pano = 1000;
+
 inline void validate(const TestSetOptions& o) {
     if (o.fov_deg.empty())
         throw config_error("test set: at least one FoV is needed");
@@ -396,9 +399,9 @@ inline void validate(const TestSetOptions& o) {
                            "[0, 180] degrees, got " +
                            std::to_string(o.pitch_range_deg) + " and " +
                            std::to_string(o.roll_range_deg));
-    if (o.per_pano < 1)
-        throw config_error("test set: per-pano count must be at least 1, got " +
-                           std::to_string(o.per_pano));
+    if (o.per_pano < 1 || o.per_pano > max_per_pano)
+        throw config_error("test set: per-pano count must lie in [1, " +
+                           std::to_string(max_per_pano) + "], got " + std::to_string(o.per_pano));
     if (o.image_size < 8 || o.image_size > 4096)
         throw config_error("test set: image size must lie in [8, 4096], got " +
                            std::to_string(o.image_size));

@@ -80,6 +80,8 @@ gray16 = png(16, 8, 16, 0, [b"".join(struct.pack(">H", x * 4096 + y) for x in ra
                             for y in range(8)])
 write("gray16.png", gray16)
 write("truncated.png", gray8[:40])
+# A localize --list batch whose every photo fails (too small; not an image): both are reported.
+write("batch_all_bad.txt", "gray8.png\nempty.json\n")
 tour("tour_gray16/0002", gray16)
 tour("tour_gray8/0003", gray8)
 tour("tour_zero_width/0004", png(0, 4, 8, 2, [b""] * 4))
