@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <map>
 #include <random>
 #include <string>
@@ -266,6 +267,21 @@ TEST_SUITE("nn") {
         nn::Linear wrong(2, 3);
         CHECK_THROWS_WITH_AS(wrong.bind(w["x"]), doctest::Contains("[2, 3], expected [3, 2]"),
                              spvloc::shape_error);
+    }
+
+    TEST_CASE("nn/weights: a NaN or infinite weight is refused with its key and index") {
+        MapSource src;
+        src.tensors["x.weight"] = {{2, 3}, {0, 1, 2, 3, std::nanf(""), 5}};
+        src.tensors["x.bias"] = {{2}, {0, std::numeric_limits<float>::infinity()}};
+        const nn::Weights w(src);
+        nn::Linear bad(3, 2);
+        CHECK_THROWS_WITH_AS(bad.bind(w["x"]),
+                             doctest::Contains("tensor 'x.weight' holds NaN at flat index 4"),
+                             spvloc::config_error);
+        src.tensors["x.weight"].second[4] = 4;
+        CHECK_THROWS_WITH_AS(bad.bind(nn::Weights(src)["x"]),
+                             doctest::Contains("tensor 'x.bias' holds an infinity at flat index 1"),
+                             spvloc::config_error);
     }
 
     TEST_CASE("nn/weights: errors name the file of a source that has one") {

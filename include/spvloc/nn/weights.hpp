@@ -3,6 +3,7 @@
 #pragma once
 
 #include <algorithm>
+#include <cmath>
 #include <concepts>
 #include <cstdint>
 #include <functional>
@@ -80,8 +81,9 @@ class Weights {
         return prefix_ + std::string(name);
     }
 
-    /// Copy of the tensor `name`; throws config_error if it is missing and shape_error if its
-    /// shape differs from `shape` (both messages name the file, the key and the shapes).
+    /// Copy of the tensor `name`; throws config_error if it is missing or holds a NaN or an
+    /// infinity (such weights give NaN poses with exit 0), shape_error if its shape differs from
+    /// `shape` (the messages name the file, the key and the shapes or the first bad index).
     [[nodiscard]] std::vector<float> load(std::string_view name,
                                           std::vector<std::int64_t> shape) const {
         const std::string k = key(name);
@@ -93,7 +95,13 @@ class Weights {
             throw shape_error(source_name_ + ": tensor '" + k + "' has shape " +
                               tensor::shape_string(found->shape) + ", expected " +
                               tensor::shape_string(shape));
-        return {found->data.begin(), found->data.end()};
+        std::vector<float> values(found->data.begin(), found->data.end());
+        for (std::size_t i = 0; i < values.size(); ++i)
+            if (!std::isfinite(values[i]))
+                throw config_error(source_name_ + ": tensor '" + k + "' holds " +
+                                   (std::isnan(values[i]) ? "NaN" : "an infinity") +
+                                   " at flat index " + std::to_string(i));
+        return values;
     }
 
   private:
