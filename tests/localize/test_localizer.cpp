@@ -91,6 +91,17 @@ TEST_CASE("prepare renders and encodes one panorama per grid point; the cache ro
     }
     CHECK(std::equal(back.features.span().begin(), back.features.span().end(),
                      refs.features.span().begin()));
+    // One flipped bit in the last feature: refused by the content checksum, not a wrong pose.
+    {
+        std::fstream f(path, std::ios::binary | std::ios::in | std::ios::out);
+        f.seekg(-2, std::ios::end);
+        char byte = 0;
+        f.read(&byte, 1);
+        f.seekp(-2, std::ios::end);
+        f.put(char(byte ^ 0x10));
+    }
+    CHECK_THROWS_WITH_AS((void)localize::read_reference_cache(path),
+                         doctest::Contains("do not match their content_checksum"), format_error);
 
     localize::CacheExpectation want{"mini", "fp-test", localize::scene_fingerprint(home.scene),
                                     localize::room_grid};

@@ -191,8 +191,22 @@ template <nn::NetworkConfig Config>
 inline constexpr std::string_view cache_format = "spvloc-reference-cache";
 inline constexpr std::string_view cache_format_version = "1";
 
+/// Checksum of a cache's tensors (metadata `content_checksum`): a flipped bit in the features
+/// would otherwise give a wrong pose with a perfect score.
+[[nodiscard]] inline std::string cache_checksum(std::span<const float> positions,
+                                                std::span<const float> rooms,
+                                                std::span<const float> features) {
+    Fingerprint f;
+    for (const auto t : {positions, rooms, features}) {
+        f.value(t.size());
+        f.bytes(t.data(), t.size_bytes());
+    }
+    return f.hex();
+}
+
 /// Writes a ReferenceSet as safetensors: tensors `positions_m` (P, 3), `rooms` (P) and
-/// `features` (P, C, 7, 15), metadata describing the model, grid and scene.
+/// `features` (P, C, 7, 15), metadata describing the model, grid and scene and the tensors'
+/// checksum.
 inline void write_reference_cache(const std::filesystem::path& path, const ReferenceSet& refs) {
     const std::size_t p = refs.positions_m.size();
     std::vector<float> pos(3 * p), rooms(p);
@@ -210,6 +224,7 @@ inline void write_reference_cache(const std::filesystem::path& path, const Refer
          refs.features.span()}};
     const std::map<std::string, std::string> meta{
         {"format", std::string(cache_format)},
+        {"content_checksum", cache_checksum(pos, rooms, refs.features.span())},
         {"format_version", std::string(cache_format_version)},
         {"architecture", refs.architecture},
         {"model_fingerprint", refs.model_fingerprint},
@@ -223,7 +238,9 @@ inline void write_reference_cache(const std::filesystem::path& path, const Refer
 }
 
 /// Reads a cache written by write_reference_cache. Throws io_error/format_error for an
-/// unreadable or malformed file (naming the file and the field or tensor).
+/// unreadable or malformed file (naming the file and the field or tensor), and for tensors that
+/// do not match their `content_checksum` (caches written before it existed have none and are
+/// read unchecked).
 [[nodiscard]] inline ReferenceSet read_reference_cache(const std::filesystem::path& path) {
     const io::SafeTensors st(path);
     const std::string where = "reference cache '" + path.string() + "'";
@@ -289,6 +306,10 @@ inline void write_reference_cache(const std::filesystem::path& path, const Refer
                                " at index " + std::to_string(i) + ", not a room index");
         refs.rooms.push_back(int(room));
     }
+    if (const auto sum = st.metadata("content_checksum");
+        sum && *sum != cache_checksum(pos.data, rooms.data, feats.data))
+        throw format_error(where + ": the tensors do not match their content_checksum " + *sum +
+                           " (the file is corrupted: run prepare again)");
     refs.features.resize(
         tensor::Shape4{int(p), int(feats.shape[1]), int(feats.shape[2]), int(feats.shape[3])});
     std::copy(feats.data.begin(), feats.data.end(), refs.features.data());
