@@ -128,6 +128,21 @@ TEST_CASE("a grid too large to test is refused with its size, in both schemes") 
     }
 }
 
+TEST_CASE("a grid below every floor or above every ceiling is refused") {
+    scene::SceneBuilder b;
+    const std::vector<Eigen::Vector2d> square{{0, 0}, {4, 0}, {4, 4}, {0, 4}};
+    const int f = b.add_horizontal(scene::SemanticClass::floor, square, 0.0);
+    const int c = b.add_horizontal(scene::SemanticClass::ceiling, square, 2.6);
+    b.add_room(1, "room", {f, c});
+    localize::GridSpec spec = localize::reference_grid;
+    CHECK(!localize::make_grid(b.scene(), spec).empty()); // z = 1.4 m
+    for (const int height_mm : {-5000, 0, 2600, 4000}) {
+        spec.height_mm = height_mm;
+        CHECK_THROWS_WITH_AS((void)localize::make_grid(b.scene(), spec),
+                             doctest::Contains("lies outside every room"), config_error);
+    }
+}
+
 TEST_CASE("antialiased resize weights match PIL's triangle filter") {
     // Downscaling by 2: taps (1, 3, 3, 1)/8 around each output centre, clipped at the border.
     const auto t = localize::resample_taps(8, 4);

@@ -13,6 +13,7 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Core>
@@ -111,6 +112,23 @@ inline std::vector<std::vector<Eigen::Vector2d>> floor_loops(const scene::Scene&
             loops.push_back(scene::loop_xy(h));
     }
     return loops;
+}
+
+/// Highest floor vertex and lowest ceiling vertex of a room (z, metres): a camera between them is
+/// inside it. No ceiling: +inf.
+inline std::pair<double, double> floor_to_ceiling(const scene::Scene& scene, int room) {
+    double floor_z = -std::numeric_limits<double>::infinity();
+    double ceiling_z = std::numeric_limits<double>::infinity();
+    for (int pi : scene.rooms[std::size_t(room)].polygon_indices) {
+        const scene::Polygon& poly = scene.polygons[std::size_t(pi)];
+        for (const auto& p : poly.outer) {
+            if (poly.semantic == scene::SemanticClass::floor)
+                floor_z = std::max(floor_z, p.z());
+            else if (poly.semantic == scene::SemanticClass::ceiling)
+                ceiling_z = std::min(ceiling_z, p.z());
+        }
+    }
+    return {floor_z, ceiling_z};
 }
 
 /// Distance from p to the segment ab.
@@ -266,8 +284,10 @@ inline double wall_distance(const std::vector<std::vector<Eigen::Vector2d>>& loo
     return out;
 }
 
-/// Reference positions of `spec`. Throws config_error when the scene has no room with a floor
-/// or the grid keeps no point (a step larger than the whole scene, for instance).
+/// Reference positions of `spec`: the lattice points whose height lies strictly between their
+/// room's floor and ceiling. Throws config_error when the scene has no room with a floor or the
+/// grid keeps no point (a step larger than the whole scene, or a height below every floor or
+/// above every ceiling, for instance).
 [[nodiscard]] inline std::vector<GridPoint> make_grid(const scene::Scene& scene,
                                                       const GridSpec& spec) {
     if (spec.step_mm <= 0)
@@ -276,6 +296,18 @@ inline double wall_distance(const std::vector<std::vector<Eigen::Vector2d>>& loo
         throw config_error("scene has no room with a floor polygon: no reference grid possible");
     auto pts =
         spec.scheme == GridScheme::global ? global_grid(scene, spec) : per_room_grid(scene, spec);
+    const double z = spec.height_mm * 1e-3;
+    std::vector<GridPoint> inside;
+    for (const GridPoint& p : pts) {
+        const auto [floor_z, ceiling_z] = detail::floor_to_ceiling(scene, p.room);
+        if (z > floor_z && z < ceiling_z)
+            inside.push_back(p);
+    }
+    if (!pts.empty() && inside.empty())
+        throw config_error("grid height " + std::to_string(z) +
+                           " m lies outside every room: below its floor or above its ceiling "
+                           "(the height is absolute z, like the scene's coordinates)");
+    pts = std::move(inside);
     if (pts.empty())
         throw config_error(
             "the " + std::string(grid_scheme_name(spec.scheme)) + " grid with step " +
