@@ -4,7 +4,7 @@
 # the same poses (same crops, our RGB renderer), scored with `spvloc eval` (no refinement).
 # The gap between the two is the appearance gap; the second against the held-out set is the
 # layout gap. Measuring only: the scene is never trained on nor committed; skips when absent.
-#   scripts/s3d_localize.sh MODEL [OUT=s3d_eval] [SCENE=../shared/data/structured3d/scene_03262]
+#   [PER_PANO=20] scripts/s3d_localize.sh MODEL [OUT=s3d_eval] [SCENE=../shared/data/structured3d/scene_03262]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 if [[ $# -lt 1 ]]; then
@@ -34,14 +34,15 @@ for cam in "$scene"/2D_rendering/*/panorama/camera_xyz.txt; do
   cp "$dir/full/rgb_rawlight.png" "$dir/empty/rgb_rawlight.png"
 done
 # The same crops (same seed and panoramas) from each; FoV 90, pitch/roll ±10 as the README's
-# protocol, 5 poses per panorama, furnished and empty.
+# protocol, PER_PANO poses per panorama (default 20: 360 queries, a standard error of about
+# 2.5 points; 5 gave 90 and ±5), furnished and empty.
 for kind in photoreal ours; do
   src=$scene
   [[ $kind == ours ]] && src=$ours
   set_dir="$out/testset_$kind"
   [[ -f "$set_dir/testset.csv" ]] ||
     "$spvloc" testset "$src" --out "$set_dir" --fov 90 --pitch-range 10 --roll-range 10 \
-      --per-pano 5 --furniture both --seed 1 >/dev/null
+      --per-pano "${PER_PANO:-20}" --furniture both --seed 1 >/dev/null
   echo "== $kind"
   "$spvloc" eval --testset "$set_dir" --model "$model" --refine 0 --json "$out/eval_$kind.json" |
     grep -E '^(6D|rooms:|chance)'
