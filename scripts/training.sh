@@ -6,8 +6,9 @@
 #   scripts/training.sh save                       copy its checkpoint and log into models/
 # resume: puts the committed checkpoint and log into RUN (default runs/mini6) unless RUN has a
 # newer one, makes the validation set (scripts/make_testset.sh 40000000 validation) if it is
-# missing, copies the built spvloc_py into RUN/lib (a rebuild cannot pull it from under the
-# trainer) and starts the trainer with --resume at nice NICE (default 10), logging to
+# missing, copies the built spvloc_py and the spvloc_train sources into RUN/lib (a rebuild or an
+# edit cannot pull them from under the trainer: its lazy imports of edited modules once crashed
+# a run) and starts the trainer with --resume at nice NICE (default 10), logging to
 # RUN/train.out. Extra arguments go to the trainer (e.g. --steps 12000 --milestone-steps 9000
 # 10500).
 set -euo pipefail
@@ -27,7 +28,9 @@ resume)
   module=$(ls -t build*/python/spvloc_py*.so 2>/dev/null | head -n 1)
   [[ -n "$module" ]] || { echo "error: spvloc_py is not built (scripts/build.sh)" >&2; exit 1; }
   cp "$module" "$run/lib/"
-  PYTHONPATH=python:$run/lib nohup nice -n "${NICE:-10}" /usr/bin/python3 -m spvloc_train.train \
+  rm -rf "$run/lib/spvloc_train"
+  cp -r python/spvloc_train "$run/lib/"
+  PYTHONPATH=$run/lib nohup nice -n "${NICE:-10}" /usr/bin/python3 -m spvloc_train.train \
     --config python/configs/mini.yaml --out "$run" --resume "$@" >>"$run/train.out" 2>&1 &
   echo "training in the background (pid $!): tail -f $run/train.log"
   ;;
