@@ -328,6 +328,26 @@ TEST_CASE("random mini weights: shapes, viewport outputs and input errors") {
     CHECK_THROWS_AS(localize::Localizer<Mini>(w, other), config_error);
 }
 
+TEST_CASE("weights exported for other sizes or a later format are refused by name") {
+    for (const auto& [key, value] :
+         {std::pair{"query_size", "256"}, std::pair{"pano_size", "64x128"},
+          std::pair{"classes", "7"}, std::pair{"format_version", "2"},
+          std::pair{"query_normalization", "gray"}}) {
+        testing::SyntheticWeights w = mini_weights();
+        w.meta[key] = value;
+        const std::string message = std::string("metadata '") + key + "' is '" + value;
+        CHECK_THROWS_WITH_AS(nn::SpvlocNetwork<Mini>(w, 1), doctest::Contains(message.c_str()),
+                             config_error);
+    }
+    testing::SyntheticWeights same = mini_weights();
+    same.meta = {{"query_size", "128"},
+                 {"pano_size", "128x256"},
+                 {"classes", "6"},
+                 {"format_version", "1"},
+                 {"query_normalization", "imagenet"}};
+    CHECK_NOTHROW(nn::SpvlocNetwork<Mini>(same, 1));
+}
+
 TEST_CASE("CLI fixtures: weights, a home, a home without floors and query photos") {
     // Used by the localize_cli_* tests of tests/localize/tests.cmake.
     const auto dir = std::filesystem::path(SPVLOC_TEST_OUTPUT_DIR) / "localize_cli";

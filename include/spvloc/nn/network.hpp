@@ -10,6 +10,7 @@
 #include <optional>
 #include <span>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <spvloc/core/error.hpp>
@@ -71,8 +72,9 @@ template <NetworkConfig Config> class SpvlocNetwork {
     static_assert(head.layout[3] > 0 && head.mask[4] > 0 && pose_dim > 0);
 
     /// Binds every tensor by its reference state_dict key. Throws config_error when the source
-    /// carries an `architecture` metadata entry other than Config::name, or a key is missing,
-    /// and shape_error on a shape mismatch.
+    /// carries an `architecture` metadata entry other than Config::name, a `format_version`,
+    /// `query_size`, `pano_size`, `classes` or `query_normalization` it cannot honour, a missing
+    /// key or a non-finite weight, and shape_error on a shape mismatch.
     template <WeightSource S>
     explicit SpvlocNetwork(const S& source, int max_batch = 8)
         : backbone_(backbone::make()), pano_(Config::pano, corr_dim), max_batch_(max_batch) {
@@ -84,6 +86,18 @@ template <NetworkConfig Config> class SpvlocNetwork {
                                    std::string(Config::name) + "'");
             query_normalization_ = query_normalization_of(source.metadata("query_normalization"),
                                                           describe_source(source));
+            // The sizes the file was exported for (spvloc_train.export), when it says them.
+            const std::pair<const char*, std::string> expected[] = {
+                {"format_version", "1"},
+                {"query_size", std::to_string(query_size)},
+                {"pano_size",
+                 std::to_string(PanoGeometry::height) + "x" + std::to_string(PanoGeometry::width)},
+                {"classes", "6"}};
+            for (const auto& [key, value] : expected)
+                if (const auto got = source.metadata(key); got && *got != value)
+                    throw config_error(describe_source(source) + ": metadata '" + key + "' is '" +
+                                       *got + "', the " + std::string(Config::name) +
+                                       " network needs '" + value + "'");
         }
         build();
         bind(Weights(source));
