@@ -102,6 +102,16 @@ TEST_CASE("prepare renders and encodes one panorama per grid point; the cache ro
     }
     CHECK_THROWS_WITH_AS((void)localize::read_reference_cache(path),
                          doctest::Contains("do not match their content_checksum"), format_error);
+    // Positions are checked against the scene when it is at hand.
+    CHECK_NOTHROW(localize::check_reference_positions(back, home.scene));
+    localize::ReferenceSet moved = back;
+    moved.positions_m[0] += Eigen::Vector3d(1e3, 0, 0);
+    CHECK_THROWS_WITH_AS(localize::check_reference_positions(moved, home.scene),
+                         doctest::Contains("reference 0 at (1"), config_error);
+    moved = back;
+    moved.rooms[0] = int(home.scene.rooms.size());
+    CHECK_THROWS_WITH_AS(localize::check_reference_positions(moved, home.scene),
+                         doctest::Contains("is not on the floor of its room"), config_error);
 
     localize::CacheExpectation want{"mini", "fp-test", localize::scene_fingerprint(home.scene),
                                     localize::room_grid};

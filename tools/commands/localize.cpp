@@ -186,11 +186,14 @@ int run(const Args& args) {
             throw spvloc::config_error("the cache's scene '" + scene_path +
                                        "' is not available (needed for --refine / --viz)");
         scene = std::make_unique<spvloc::scene::Scene>(spvloc::scene::read_scene(scene_path));
-        if (cached)
+        if (cached) {
+            const std::string what = "reference cache '" + args.str("cache") + "'";
             loc::check_reference_cache(*cached,
                                        {cached->architecture, cached->model_fingerprint,
                                         loc::scene_fingerprint(*scene), std::nullopt},
-                                       "reference cache '" + args.str("cache") + "'");
+                                       what);
+            loc::check_reference_positions(*cached, *scene, what);
+        }
         renderer = std::make_unique<spvloc::render::SceneRenderer>(*scene);
     }
 

@@ -353,4 +353,21 @@ inline void check_reference_cache(const ReferenceSet& refs, const CacheExpectati
         throw config_error(what + " does not match: " + diff + " (run `spvloc prepare` again)");
 }
 
+/// Throws config_error when a reference of `refs` does not lie on the floor of its room in
+/// `scene` (a room index out of range, or a position outside that room): a cache whose
+/// fingerprint matches but whose positions do not would give poses elsewhere.
+inline void check_reference_positions(const ReferenceSet& refs, const scene::Scene& scene,
+                                      const std::string& what = "reference cache") {
+    for (int i = 0; i < refs.size(); ++i) {
+        const Eigen::Vector3d& p = refs.positions_m[std::size_t(i)];
+        const int room = refs.rooms[std::size_t(i)];
+        if (room < 0 || room >= int(scene.rooms.size()) ||
+            !scene::room_contains(scene, room, p.x(), p.y()))
+            throw config_error(what + ": reference " + std::to_string(i) + " at (" +
+                               std::to_string(p.x()) + ", " + std::to_string(p.y()) +
+                               ") m is not on the floor of its room " + std::to_string(room) +
+                               " of the scene (run `spvloc prepare` again)");
+    }
+}
+
 } // namespace spvloc::localize
