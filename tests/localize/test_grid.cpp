@@ -218,6 +218,24 @@ TEST_CASE("per-image query normalisation standardises the photo and ignores its 
     // ImageNet normalisation sees the exposure change.
     CHECK(mean_abs_diff(localize::preprocess_query(img, 20),
                         localize::preprocess_query(brighter, 20)) > 0.2);
+    // A portrait photo (resized along its longer side first) gives the transpose of the
+    // landscape photo it is the transpose of.
+    geometry::ImageU8 tall{24, 40, 3, std::vector<std::uint8_t>(40 * 24 * 3)};
+    for (int r = 0; r < 24; ++r)
+        for (int c = 0; c < 40; ++c)
+            for (int ch = 0; ch < 3; ++ch)
+                tall.pixels[(std::size_t(c) * 24 + std::size_t(r)) * 3 + std::size_t(ch)] =
+                    img.at(c, r, ch);
+    for (const auto normalization : {nn::QueryNormalization::imagenet, per_image}) {
+        const auto wide_t = localize::preprocess_query(img, 20, normalization);
+        const auto tall_t = localize::preprocess_query(tall, 20, normalization);
+        double worst = 0;
+        for (int ch = 0; ch < 3; ++ch)
+            for (int r = 0; r < 20; ++r)
+                for (int c = 0; c < 20; ++c)
+                    worst = std::max(worst, std::abs(at(wide_t, ch, r, c) - at(tall_t, ch, c, r)));
+        CHECK(worst < 1e-5);
+    }
     // A flat photo becomes 0, not amplified noise.
     geometry::ImageU8 flat{8, 8, 3, std::vector<std::uint8_t>(8 * 8 * 3, 200)};
     const auto zeros = localize::preprocess_query(flat, 8, per_image);

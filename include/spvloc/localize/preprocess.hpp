@@ -94,8 +94,8 @@ struct SquarePadding {
 /// antialiased resize, normalised as `normalization` says. per_image standardises each channel
 /// over the photo's part of the resized square (all of it for a square photo, as the training
 /// queries are). The padded square is never built: the separable resize reads the photo and the
-/// padding value directly (horizontal pass over the photo's rows, side × size floats per channel;
-/// padding rows are constant), so memory stays O(max(W, H) · size) for any aspect ratio.
+/// padding value directly, along the photo's longer side first, so memory beyond the photo is
+/// O(min(W, H) · size) for any aspect ratio.
 /// Throws shape_error for an empty or non-RGB image.
 [[nodiscard]] inline tensor::Tensor<float>
 preprocess_query(const geometry::ImageU8& image, int size,
@@ -124,46 +124,60 @@ preprocess_query(const geometry::ImageU8& image, int size,
         offset = imagenet_mean;
         scale = {1.0f / imagenet_std[0], 1.0f / imagenet_std[1], 1.0f / imagenet_std[2]};
     }
-    const ResampleTaps tx = resample_taps(pad.side, size), ty = resample_taps(pad.side, size);
+    // The square and its filter are symmetric, so a portrait photo is resized as its transpose
+    // (and the result transposed back): the first pass always runs along the longer side, and
+    // its intermediate holds min(W, H) × size values per channel.
+    const bool tall = image.height > image.width;
+    const int rows = tall ? image.width : image.height, cols = tall ? image.height : image.width;
+    const int row_pad = tall ? pad.left : pad.top, col_pad = tall ? pad.top : pad.left;
+    const auto value = [&](int r, int c, std::size_t ch) {
+        const std::uint8_t v = tall ? image.at(r, c, int(ch)) : image.at(c, r, int(ch));
+        return (v / 255.0f - offset[ch]) * scale[ch];
+    };
+    const ResampleTaps taps = resample_taps(pad.side, size);
     const std::size_t n_out = std::size_t(size) * std::size_t(size);
-    // Horizontal pass over the photo's rows (padded rows are `fill` after it).
-    std::vector<float> mid(3 * std::size_t(image.height) * std::size_t(size));
-    for (int r = 0; r < image.height; ++r)
+    // Along the rows of the photo (padded rows are `fill` after it).
+    std::vector<float> mid(3 * std::size_t(rows) * std::size_t(size));
+    for (int r = 0; r < rows; ++r)
         for (int o = 0; o < size; ++o) {
-            const float* wt = tx.weights.data() + std::size_t(o) * std::size_t(tx.max_taps);
+            const float* wt = taps.weights.data() + std::size_t(o) * std::size_t(taps.max_taps);
             std::array<float, 3> acc{};
-            for (int k = 0; k < tx.count[std::size_t(o)]; ++k) {
-                const int c = tx.first[std::size_t(o)] + k - pad.left;
+            for (int k = 0; k < taps.count[std::size_t(o)]; ++k) {
+                const int c = taps.first[std::size_t(o)] + k - col_pad;
                 for (std::size_t ch = 0; ch < 3; ++ch)
-                    acc[ch] +=
-                        wt[k] * (c >= 0 && c < image.width
-                                     ? (image.at(c, r, int(ch)) / 255.0f - offset[ch]) * scale[ch]
-                                     : fill[ch]);
+                    acc[ch] += wt[k] * (c >= 0 && c < cols ? value(r, c, ch) : fill[ch]);
             }
             for (std::size_t ch = 0; ch < 3; ++ch)
-                mid[(ch * std::size_t(image.height) + std::size_t(r)) * std::size_t(size) +
+                mid[(ch * std::size_t(rows) + std::size_t(r)) * std::size_t(size) +
                     std::size_t(o)] = acc[ch];
         }
-    // Vertical pass.
+    // Across them.
     tensor::Tensor<float> t(tensor::Shape4{1, 3, size, size});
     float* out = t.data();
     for (std::size_t ch = 0; ch < 3; ++ch)
         for (int o = 0; o < size; ++o) {
             float* dst = out + ch * n_out + std::size_t(o) * std::size_t(size);
-            const float* wt = ty.weights.data() + std::size_t(o) * std::size_t(ty.max_taps);
-            for (int k = 0; k < ty.count[std::size_t(o)]; ++k) {
-                const int r = ty.first[std::size_t(o)] + k - pad.top;
-                if (r < 0 || r >= image.height) {
+            const float* wt = taps.weights.data() + std::size_t(o) * std::size_t(taps.max_taps);
+            for (int k = 0; k < taps.count[std::size_t(o)]; ++k) {
+                const int r = taps.first[std::size_t(o)] + k - row_pad;
+                if (r < 0 || r >= rows) {
                     for (int x = 0; x < size; ++x)
                         dst[x] += wt[k] * fill[ch];
                     continue;
                 }
-                const float* src = mid.data() + (ch * std::size_t(image.height) + std::size_t(r)) *
-                                                    std::size_t(size);
+                const float* src =
+                    mid.data() + (ch * std::size_t(rows) + std::size_t(r)) * std::size_t(size);
                 for (int x = 0; x < size; ++x)
                     dst[x] += wt[k] * src[x];
             }
         }
+    if (tall)
+        for (std::size_t ch = 0; ch < 3; ++ch)
+            for (int r = 0; r < size; ++r)
+                for (int c = r + 1; c < size; ++c)
+                    std::swap(
+                        out[ch * n_out + std::size_t(r) * std::size_t(size) + std::size_t(c)],
+                        out[ch * n_out + std::size_t(c) * std::size_t(size) + std::size_t(r)]);
     if (per_image) {
         // The photo's rows and columns in the resized square.
         const double ratio = double(size) / pad.side;
