@@ -210,37 +210,41 @@ int run(const Args& args) {
         }
         const loc::ReferenceSet& refs = cached ? *cached : prepared;
         loc::Localizer<Config> localizer(weights, refs, renderer.get());
+        // Reads, localizes and reports photo i.
+        const auto localize_one = [&](std::size_t i) {
+            const spvloc::io::Image img = spvloc::io::read_image_rgb(images[i]);
+            const auto camera = spvloc::geometry::PinholeCamera::from_fov(
+                spvloc::deg_to_rad(fov_deg), img.width, img.height);
+            const auto res = localizer.localize(img, camera, options);
+            if (json) {
+                auto j = result_json(res, i == 0 ? prepare_ms : 0.0);
+                if (images.size() > 1) {
+                    nlohmann::ordered_json line{{"image", images[i]}};
+                    line.update(j);
+                    j = line;
+                }
+                std::printf("%s\n", j.dump(images.size() > 1 ? -1 : 2).c_str());
+            } else {
+                print_text(images[i], res, refs, gt);
+            }
+            if (!viz.empty()) {
+                spvloc::io::write_image(
+                    viz, loc::result_picture({img, camera, res, refs, *renderer, gt}));
+                std::fprintf(stderr, "localize: wrote %s\n", viz.c_str());
+            }
+        };
+        if (images.size() == 1) {
+            localize_one(0);
+            return 0;
+        }
         // In a batch a photo that cannot be read or localized is reported (stderr, and a JSON
         // line with "error") and the batch goes on; the exit status says that one failed.
         std::size_t failed = 0;
         for (std::size_t i = 0; i < images.size(); ++i) {
-            if (images.size() > 1)
-                std::fprintf(stderr, "localize: %zu/%zu %s\n", i + 1, images.size(),
-                             images[i].c_str());
+            std::fprintf(stderr, "localize: %zu/%zu %s\n", i + 1, images.size(), images[i].c_str());
             try {
-                const spvloc::io::Image img = spvloc::io::read_image_rgb(images[i]);
-                const auto camera = spvloc::geometry::PinholeCamera::from_fov(
-                    spvloc::deg_to_rad(fov_deg), img.width, img.height);
-                const auto res = localizer.localize(img, camera, options);
-                if (json) {
-                    auto j = result_json(res, i == 0 ? prepare_ms : 0.0);
-                    if (images.size() > 1) {
-                        nlohmann::ordered_json line{{"image", images[i]}};
-                        line.update(j);
-                        j = line;
-                    }
-                    std::printf("%s\n", j.dump(images.size() > 1 ? -1 : 2).c_str());
-                } else {
-                    print_text(images[i], res, refs, gt);
-                }
-                if (!viz.empty()) {
-                    spvloc::io::write_image(
-                        viz, loc::result_picture({img, camera, res, refs, *renderer, gt}));
-                    std::fprintf(stderr, "localize: wrote %s\n", viz.c_str());
-                }
+                localize_one(i);
             } catch (const spvloc::error& e) {
-                if (images.size() == 1)
-                    throw;
                 ++failed;
                 std::fprintf(stderr, "localize: error: %s\n", e.what());
                 if (json)

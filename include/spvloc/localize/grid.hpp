@@ -297,12 +297,15 @@ inline double wall_distance(const std::vector<std::vector<Eigen::Vector2d>>& loo
     auto pts =
         spec.scheme == GridScheme::global ? global_grid(scene, spec) : per_room_grid(scene, spec);
     const double z = spec.height_mm * 1e-3;
-    std::vector<GridPoint> inside;
-    for (const GridPoint& p : pts) {
-        const auto [floor_z, ceiling_z] = detail::floor_to_ceiling(scene, p.room);
-        if (z > floor_z && z < ceiling_z)
-            inside.push_back(p);
+    std::vector<bool> room_holds_z(scene.rooms.size());
+    for (std::size_t r = 0; r < room_holds_z.size(); ++r) {
+        const auto [floor_z, ceiling_z] = detail::floor_to_ceiling(scene, int(r));
+        room_holds_z[r] = z > floor_z && z < ceiling_z;
     }
+    std::vector<GridPoint> inside;
+    for (const GridPoint& p : pts)
+        if (room_holds_z[std::size_t(p.room)])
+            inside.push_back(p);
     if (!pts.empty() && inside.empty())
         throw config_error("grid height " + std::to_string(z) +
                            " m lies outside every room: below its floor or above its ceiling "
