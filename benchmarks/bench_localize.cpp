@@ -76,7 +76,9 @@ template <class Config> void BM_prepare(benchmark::State& state) {
     state.counters["encode_ms_per_ref"] = t.encode_ms / refs;
 }
 
-/// One query (320×320 photo) against P references (the home's references, repeated to P).
+/// One query (320×320 photo) against P references (the home's references, repeated to P),
+/// with the paper's protocol (second argument 0) or the recommended pipeline (1: spaced
+/// candidates, each verified by render-and-compare).
 template <class Config> void BM_localize(benchmark::State& state) {
     const Fixture& f = fixture();
     const int p = int(state.range(0));
@@ -95,12 +97,15 @@ template <class Config> void BM_localize(benchmark::State& state) {
                     refs.features.data() + std::size_t(i) * chw);
     }
     localize::Localizer<Config> loc(weights<Config>(), refs, &f.renderer);
+    const localize::LocalizeOptions options =
+        state.range(1) ? localize::recommended_options() : localize::LocalizeOptions{};
     localize::LocalizeResult r;
     for (auto _ : state)
-        r = loc.localize(f.photo, pi / 2);
+        r = loc.localize(f.photo, pi / 2, options);
     state.counters["encode_ms"] = r.timing.encode_ms;
     state.counters["score_ms"] = r.timing.score_ms;
     state.counters["pose_ms"] = r.timing.pose_ms;
+    state.counters["verify_ms"] = r.timing.verify_ms;
 }
 
 /// Query preprocessing of a camera photo (W × H from the arguments) into the mini input, with
@@ -123,18 +128,20 @@ BENCHMARK(BM_preprocess_query)
     ->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_prepare<nn::MiniConfig>)->Unit(benchmark::kMillisecond)->Iterations(3);
 BENCHMARK(BM_localize<nn::MiniConfig>)
-    ->Arg(10)
-    ->Arg(20)
-    ->Arg(40)
-    ->Arg(80)
+    ->Args({10, 0})
+    ->Args({20, 0})
+    ->Args({40, 0})
+    ->Args({80, 0})
+    ->Args({40, 1})
     ->Unit(benchmark::kMillisecond)
     ->Iterations(5);
 BENCHMARK(BM_prepare<nn::PaperConfig>)->Unit(benchmark::kMillisecond)->Iterations(1);
 BENCHMARK(BM_localize<nn::PaperConfig>)
-    ->Arg(10)
-    ->Arg(20)
-    ->Arg(40)
-    ->Arg(80)
+    ->Args({10, 0})
+    ->Args({20, 0})
+    ->Args({40, 0})
+    ->Args({80, 0})
+    ->Args({40, 1})
     ->Unit(benchmark::kMillisecond)
     ->Iterations(2);
 

@@ -48,16 +48,18 @@ int main(int argc, char** argv) {
     const loc::ReferenceSet refs =
         loc::prepare(home, renderer, encoder, loc::room_grid, loc::model_fingerprint(weights));
     loc::Localizer<spvloc::nn::MiniConfig> localizer(weights, refs, &renderer);
-    loc::LocalizeOptions options;
-    options.refine_iterations = 1;
-    const loc::LocalizeResult result = localizer.localize(photo, camera, options);
+    // The best measured pipeline: the top 3 at distinct places, each verified by rendering the
+    // model at its pose (a default-constructed LocalizeOptions is the paper's protocol).
+    const loc::LocalizeResult result =
+        localizer.localize(photo, camera, loc::recommended_options());
 
     const auto& p = result.pose.position_m();
     const auto e = spvloc::geometry::pose_error(result.pose, truth);
-    std::printf("%d references; estimate (%.2f, %.2f, %.2f) m, yaw %.1f deg; error %.2f m, "
-                "%.1f deg; %.1f ms\n",
+    std::printf("%d references; estimate (%.2f, %.2f, %.2f) m, yaw %.1f deg; confidence %.2f%s; "
+                "error %.2f m, %.1f deg; %.1f ms\n",
                 refs.size(), p.x(), p.y(), p.z(),
-                spvloc::rad_to_deg(spvloc::geometry::yaw_rad(result.pose)), e.translation_m,
-                e.rotation_deg, result.timing.total_ms);
+                spvloc::rad_to_deg(spvloc::geometry::yaw_rad(result.pose)), result.confidence,
+                result.ambiguous ? " (ambiguous)" : "", e.translation_m, e.rotation_deg,
+                result.timing.total_ms);
     return 0;
 }

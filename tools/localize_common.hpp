@@ -60,18 +60,30 @@ inline const std::set<std::string> grid_options{"grid", "grid-step", "height"};
 inline constexpr long max_top = 1000, max_refine = 20;
 
 /// Ranking options shared by localize and eval (names of the flags).
-inline const std::set<std::string> ranking_options{"top", "refine", "refine-candidates",
-                                                   "candidate-spacing"};
+inline const std::set<std::string> ranking_options{
+    "protocol", "top", "refine", "refine-candidates", "candidate-spacing", "verify",
+    "verify-weight"};
 
-/// The LocalizeOptions of --top N (default 3), --refine K (default 0), --refine-candidates M
-/// (default 1: refine the best M of the top N, keep the best-scoring refinement) and
-/// --candidate-spacing D (default 0: the top N are at least D metres apart in the floor plane).
+/// The LocalizeOptions of the ranking flags over `--protocol recommended` (the default,
+/// localize::recommended_options: top 3 spaced 1 m apart, all 3 verified) or `--protocol
+/// paper` (the reference's: top 3 by score, no spacing, verification or refinement):
+/// --top N, --refine K (refinement iterations), --refine-candidates M (refine the best M of
+/// the top N, keep the best-scoring refinement), --candidate-spacing D (metres between the
+/// top N in the floor plane), --verify M (verify the best M of the top N by render-and-compare)
+/// and --verify-weight W (the verification's weight in the ranking score).
 [[nodiscard]] inline localize::LocalizeOptions ranking_from_args(const Args& args) {
-    localize::LocalizeOptions o;
-    o.top_n = int(args.integer("top", 3, 1, max_top));
-    o.refine_iterations = int(args.integer("refine", 0, 0, max_refine));
-    o.refine_candidates = int(args.integer("refine-candidates", 1));
-    o.candidate_spacing_m = args.number("candidate-spacing", 0.0);
+    const std::string protocol = args.str("protocol", "recommended");
+    if (protocol != "recommended" && protocol != "paper")
+        throw usage_error("--protocol must be 'recommended' or 'paper', got '" + protocol + "'");
+    localize::LocalizeOptions o =
+        protocol == "paper" ? localize::LocalizeOptions{} : localize::recommended_options();
+    o.top_n = int(args.integer("top", o.top_n, 1, max_top));
+    o.refine_iterations = int(args.integer("refine", o.refine_iterations, 0, max_refine));
+    o.refine_candidates = int(args.integer("refine-candidates", o.refine_candidates));
+    o.candidate_spacing_m = args.number("candidate-spacing", o.candidate_spacing_m);
+    o.verify_candidates =
+        int(args.integer("verify", std::min(o.verify_candidates, o.top_n), 0, o.top_n));
+    o.verify_weight = args.number("verify-weight", o.verify_weight);
     if (o.refine_candidates < 1 || o.refine_candidates > o.top_n)
         throw usage_error("--refine-candidates must lie in [1, --top = " + std::to_string(o.top_n) +
                           "]");
@@ -79,6 +91,8 @@ inline const std::set<std::string> ranking_options{"top", "refine", "refine-cand
         throw usage_error("--refine-candidates needs --refine K > 0");
     if (o.candidate_spacing_m < 0.0) // number() already refuses NaN and infinities
         throw usage_error("--candidate-spacing must be a distance in metres >= 0");
+    if (o.verify_weight < 0.0)
+        throw usage_error("--verify-weight must be >= 0");
     return o;
 }
 

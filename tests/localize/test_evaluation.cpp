@@ -6,6 +6,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <set>
 #include <string>
@@ -188,7 +189,15 @@ TEST_CASE("evaluation: hand-made estimates give the exact table") {
             keys.insert(k);
         CHECK(keys == std::set<std::string>{"n", "6d", "2d", "rooms", "chance_recall_1m",
                                             "references_per_scene", "queries_per_s",
-                                            "prepare_s_per_scene", "scenes"});
+                                            "prepare_s_per_scene", "scenes", "queries"});
+        // Per query, in test-set order: its estimates' errors; a fake knows no signals.
+        REQUIRE(j["queries"].size() == 5);
+        CHECK(j["queries"][0]["query"] == "A/q0");
+        CHECK(j["queries"][0]["confidence"].is_null());
+        REQUIRE(j["queries"][3]["estimates"].size() == 4);
+        CHECK(j["queries"][3]["estimates"][1]["terr_m"].get<double>() == doctest::Approx(0.4));
+        CHECK(j["queries"][3]["estimates"][0]["score"].is_null());
+        CHECK(j["queries"][4]["estimates"].empty());
         REQUIRE(j["scenes"].size() == 2);
         std::set<std::string> scene_keys;
         for (const auto& [k, v] : j["scenes"][1].items())
@@ -228,6 +237,56 @@ TEST_CASE("evaluation: hand-made estimates give the exact table") {
             std::string::npos);
         CHECK(text.find("1.0 references per scene") != std::string::npos);
     }
+}
+
+/// FakeLocalizer's estimates with a confidence (0.9 for the first three queries, 0.2 for the
+/// others) and a score per estimate.
+struct ConfidentLocalizer : FakeLocalizer {
+    spvloc::localize::RankedEstimates localize(const spvloc::io::Image& image, double fov_rad) {
+        spvloc::localize::RankedEstimates r{FakeLocalizer::localize(image, fov_rad)};
+        for (std::size_t k = 0; k < r.poses.size(); ++k)
+            r.signals.push_back({0.5 - 0.1 * double(k), std::numeric_limits<double>::quiet_NaN(),
+                                 0.8});
+        r.confidence = image.pixels.at(0) < 3 ? 0.9 : 0.2;
+        r.features = {1.0, 0.25, 0.5};
+        return r;
+    }
+};
+static_assert(spvloc::localize::EvaluationBackend<ConfidentLocalizer>);
+
+TEST_CASE("evaluation: records keep the signals; confidences are scored for calibration") {
+    const std::string rows = "A/q0,full,90,30,0,0,0,0,1000,2000,1500,../sceneA\n"
+                             "B/q1,full,60,-45,5,-3,10,10,5000,2000,1600,../sceneB\n"
+                             "A/q2,empty,90,100,8,0,10,10,1000,2000,1500,../sceneA\n"
+                             "B/q3,full,120,0,0,0,0,0,5000,2000,1600,../sceneB\n"
+                             "A/q4,full,90,-170,0,0,0,0,1000,2000,1500,../sceneA\n";
+    const fs::path dir = make_test_set("confident", rows);
+    const TestSet set = spvloc::localize::read_test_set(dir);
+    ConfidentLocalizer fake;
+    fake.set = &set;
+    fake.references[(dir / "../sceneA").lexically_normal()] = {Eigen::Vector3d(1.5, 2.0, 1.5)};
+    fake.references[(dir / "../sceneB").lexically_normal()] = {Eigen::Vector3d(7.0, 2.0, 1.6)};
+    const auto report = spvloc::localize::evaluate_test_set(set, fake);
+    // Hits (3-D < 1 m): q0, q1, q2; q3 is 3 m off, q4 has no estimate.
+    REQUIRE(report.records.size() == 5);
+    CHECK(report.records[0].hit());
+    CHECK_FALSE(report.records[3].hit());
+    CHECK_FALSE(report.records[4].hit());
+    CHECK(report.records[3].estimates[1].signals.score == doctest::Approx(0.4));
+    CHECK(report.records[3].features.margin3 == 0.5);
+    // Confidence 0.9 for three hits, 0.2 for two misses: ECE = 3/5·0.1 + 2/5·0.2, AUROC 1.
+    REQUIRE(report.calibration);
+    CHECK(report.calibration->ece == doctest::Approx(0.14));
+    CHECK(report.calibration->auroc == doctest::Approx(1.0));
+    const auto j = spvloc::localize::report_json(report);
+    CHECK(j["calibration"]["ece"].get<double>() == doctest::Approx(0.14));
+    CHECK(j["calibration"]["bins"].size() == 10);
+    CHECK(j["calibration"]["bins"][9]["count"] == 3);
+    CHECK(j["queries"][1]["confidence"].get<double>() == doctest::Approx(0.9));
+    CHECK(j["queries"][1]["estimates"][0]["refined_score"].is_null());
+    CHECK(j["queries"][1]["estimates"][0]["verification"].get<double>() == doctest::Approx(0.8));
+    CHECK(spvloc::localize::format_report(report).find("ECE 0.140, AUROC 1.000") !=
+          std::string::npos);
 }
 
 TEST_CASE("evaluation: the room split of the failures") {

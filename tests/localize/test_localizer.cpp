@@ -261,6 +261,117 @@ TEST_CASE("a pose head with known output composes the predicted world pose exact
                          doctest::Contains("candidate_spacing_m"), config_error);
 }
 
+TEST_CASE("verification: render-and-compare agreement, re-ranking, confidence and ambiguity") {
+    const Home home(11);
+    const Eigen::Vector3d dt(0.3, -0.2, 0.0);
+    const geometry::Pose truth_rotation = geometry::query_pose({0, 0, 0}, {deg_to_rad(40), 0, 0});
+    testing::SyntheticWeights w = mini_weights();
+    testing::set_constant_pose_head(w, dt, geometry::network_rotation_target(truth_rotation));
+    nn::SpvlocNetwork<Mini> net(w, 8);
+    const auto refs = localize::prepare(home.scene, home.renderer, net, localize::reference_grid,
+                                        "verify-test");
+    localize::Localizer<Mini> loc(w, refs, &home.renderer);
+    const auto img = photo(home, refs.positions_m.front(), 120);
+    localize::LocalizeOptions opt;
+    opt.top_n = 4;
+    opt.verify_candidates = 3;
+    opt.verify_weight = 0.0;
+    const auto res = loc.localize(img, pi / 2, opt);
+    REQUIRE(res.candidates.size() == 4);
+
+    // Each verified candidate's agreement, computed independently: the decoded classes of the
+    // query (argmax of the semantic logits) against the room's semantics rendered at the
+    // candidate's pose by a square FoV-90 camera of the decoder's size.
+    nn::QueryFeatures q;
+    net.encode_query(localize::preprocess_query(img, Mini::query_size).view(), q);
+    tensor::Tensor<float> e, layout;
+    net.embed(q, e);
+    net.decode_layout(e, layout);
+    constexpr int s = Mini::query_size;
+    const auto cam = geometry::PinholeCamera::from_fov(pi / 2, s, s);
+    for (int i = 0; i < 4; ++i) {
+        const auto& c = res.candidates[std::size_t(i)];
+        if (i == 3) {
+            CHECK(c.verification < 0.0f); // beyond verify_candidates
+            continue;
+        }
+        const auto at = localize::refinement_position(home.scene, c.pose.position_m()).first;
+        const auto view = home.renderer.perspective(geometry::Pose(c.pose.rotation(), at), cam);
+        std::size_t agree = 0;
+        for (std::size_t j = 0; j < std::size_t(s * s); ++j) {
+            int best = 0;
+            for (int k = 1; k < 6; ++k)
+                if (layout.data()[std::size_t(3 + k) * s * s + j] >
+                    layout.data()[std::size_t(3 + best) * s * s + j])
+                    best = k;
+            agree += view.semantic[j] == best;
+        }
+        CHECK(c.verification == doctest::Approx(double(agree) / (s * s)).epsilon(1e-3));
+    }
+    // Weight 0 keeps the score order; a large weight picks the best-verified candidate.
+    CHECK(res.chosen == 0);
+    opt.verify_weight = 1e6;
+    const auto by_verification = loc.localize(img, pi / 2, opt);
+    int most = 0;
+    for (int i = 1; i < 3; ++i)
+        if (res.candidates[std::size_t(i)].verification >
+            res.candidates[std::size_t(most)].verification)
+            most = i;
+    CHECK(by_verification.chosen == most);
+    CHECK(by_verification.pose.position_m() ==
+          by_verification.candidates[std::size_t(most)].pose.position_m());
+
+    // Features: the chosen ranking score and its margins to the best two at distinct places.
+    opt.verify_weight = 1.0;
+    const auto r = loc.localize(img, pi / 2, opt);
+    const auto rank = [&](const localize::Candidate& c) {
+        return double(c.score) + (c.verification < 0 ? 0.0 : double(c.verification));
+    };
+    const auto& chosen = r.candidates[std::size_t(r.chosen)];
+    std::vector<double> elsewhere;
+    for (const auto& c : r.candidates)
+        if ((c.pose.position_m() - chosen.pose.position_m()).head<2>().norm() >= 1.0)
+            elsewhere.push_back(rank(c));
+    std::sort(elsewhere.rbegin(), elsewhere.rend());
+    elsewhere.resize(2, 0.0);
+    CHECK(r.confidence_features.best == doctest::Approx(rank(chosen)));
+    CHECK(r.confidence_features.margin2 == doctest::Approx(rank(chosen) - elsewhere[0]));
+    CHECK(r.confidence_features.margin3 == doctest::Approx(rank(chosen) - elsewhere[1]));
+    CHECK(r.ambiguous == (r.confidence_features.margin2 < localize::ambiguity_margin));
+    CHECK(std::isnan(r.confidence)); // these weights carry no confidence model
+
+    // A confidence model in the metadata gives the logistic of the features, for the options
+    // it was fitted with only.
+    localize::ConfidenceModel m;
+    m.weights = {1.5, 3.0, -0.5, -1.0};
+    m.pipeline = localize::pipeline_key(opt);
+    w.meta[localize::confidence_metadata_key] = m.to_json();
+    localize::Localizer<Mini> calibrated(w, refs, &home.renderer);
+    const auto rc = calibrated.localize(img, pi / 2, opt);
+    const auto& f = rc.confidence_features;
+    CHECK(rc.confidence ==
+          doctest::Approx(1.0 / (1.0 + std::exp(-(1.5 * f.best + 3.0 * f.margin2 -
+                                                   0.5 * f.margin3 - 1.0)))));
+    opt.top_n = 5;
+    CHECK(std::isnan(calibrated.localize(img, pi / 2, opt).confidence));
+    w.meta[localize::confidence_metadata_key] = "{\"weights\": [1, 2]}";
+    CHECK_THROWS_WITH_AS(localize::Localizer<Mini>(w, refs, &home.renderer),
+                         doctest::Contains("confidence model"), format_error);
+
+    // Bad options are refused by name.
+    opt.verify_candidates = 6;
+    CHECK_THROWS_WITH_AS((void)loc.localize(img, pi / 2, opt),
+                         doctest::Contains("verify_candidates"), config_error);
+    opt.verify_candidates = 2;
+    opt.verify_weight = -1.0;
+    CHECK_THROWS_WITH_AS((void)loc.localize(img, pi / 2, opt), doctest::Contains("verify_weight"),
+                         config_error);
+    opt.verify_weight = 1.0;
+    localize::Localizer<Mini> no_scene(mini_weights(), refs);
+    CHECK_THROWS_WITH_AS((void)no_scene.localize(img, pi / 2, opt),
+                         doctest::Contains("verification needs the scene"), config_error);
+}
+
 TEST_CASE("spaced candidates: greedy in rank order, topped up with the passed-over ones") {
     const auto at = [](int id, double x, double y, double z = 1.4) {
         localize::Candidate c;

@@ -4,6 +4,7 @@
 /// and timings; `--json` writes the report (see localize/evaluation.hpp).
 #include <cstdio>
 #include <filesystem>
+#include <map>
 #include <memory>
 #include <optional>
 #include <string>
@@ -11,6 +12,7 @@
 
 #include <spvloc/core/file.hpp>
 #include <spvloc/core/parallel.hpp>
+#include <spvloc/io/image.hpp>
 #include <spvloc/io/safetensors.hpp>
 #include <spvloc/localize.hpp>
 #include <spvloc/localize/evaluation.hpp>
@@ -52,8 +54,22 @@ template <spvloc::nn::NetworkConfig Config> class NetworkBackend {
         return refs_.positions_m;
     }
 
-    std::vector<spvloc::geometry::Pose> localize(const spvloc::io::Image& image, double fov_rad) {
-        return localizer_->localize(image, fov_rad, options_).ranked_poses();
+    loc::RankedEstimates localize(const spvloc::io::Image& image, double fov_rad) {
+        const loc::LocalizeResult r = localizer_->localize(image, fov_rad, options_);
+        loc::RankedEstimates answer{r.ranked_poses()};
+        for (std::size_t i : r.ranking()) {
+            const loc::Candidate& c = r.candidates[i];
+            loc::EstimateSignals s;
+            s.score = c.score;
+            if (!c.refinement.empty())
+                s.refined_score = c.refinement.back().score;
+            if (c.verification >= 0.0f)
+                s.verification = c.verification;
+            answer.signals.push_back(s);
+        }
+        answer.features = r.confidence_features;
+        answer.confidence = r.confidence;
+        return answer;
     }
 
     int room_at(double x_m, double y_m) const { return spvloc::scene::room_at(*scene_, x_m, y_m); }
@@ -78,8 +94,38 @@ loc::EvaluationReport evaluate(const loc::TestSet& set, const spvloc::io::SafeTe
     return loc::evaluate_test_set(set, backend, eval_options);
 }
 
+/// --fit-confidence: fits the confidence model on the report's queries and writes the weights
+/// with it as their `confidence` metadata (tensors and the other metadata unchanged).
+void fit_confidence(const loc::EvaluationReport& report, const spvloc::io::SafeTensors& weights,
+                    const loc::LocalizeOptions& options, const std::string& out) {
+    std::vector<loc::ConfidenceFeatures> x;
+    std::vector<std::uint8_t> hit;
+    for (const loc::QueryRecord& q : report.records) {
+        x.push_back(q.features);
+        hit.push_back(q.hit());
+    }
+    const loc::ConfidenceModel m = loc::fit_confidence(x, hit, loc::pipeline_key(options));
+    std::vector<double> fitted;
+    for (const auto& f : x)
+        fitted.push_back(m(f));
+    const loc::Calibration c = loc::calibration(fitted, hit);
+    std::map<std::string, std::string> metadata = weights.metadata();
+    metadata[loc::confidence_metadata_key] = m.to_json();
+    std::vector<spvloc::io::TensorRecord> tensors;
+    for (const std::string& name : weights.names()) {
+        const auto t = *weights.find(name);
+        tensors.push_back({name, {t.shape.begin(), t.shape.end()}, t.data});
+    }
+    spvloc::io::write_safetensors(out, tensors, metadata);
+    std::printf("confidence fitted on %zu queries for '%s': weights %.4f %.4f %.4f bias %.4f; "
+                "on these queries ECE %.3f, AUROC %.3f; written to %s\n",
+                x.size(), m.pipeline.c_str(), m.weights[0], m.weights[1], m.weights[2],
+                m.weights[3], c.ece, c.auroc, out.c_str());
+}
+
 int run(const Args& args) {
-    std::set<std::string> allowed{"testset", "model", "json", "threads", "limit", "help"};
+    std::set<std::string> allowed{"testset", "model",           "json",        "threads",
+                                  "limit",   "fit-confidence", "reliability", "help"};
     allowed.insert(spvloc::cli::grid_options.begin(), spvloc::cli::grid_options.end());
     allowed.insert(spvloc::cli::ranking_options.begin(), spvloc::cli::ranking_options.end());
     args.allow_only(allowed);
@@ -93,9 +139,10 @@ int run(const Args& args) {
 
     const std::string model = args.str("model");
     loc::TestSet set = loc::read_test_set(args.str("testset"));
-    if (args.has("json"))
-        spvloc::cli::refuse_overwriting(args.str("json"), "json",
-                                        {model, set.folder / "testset.csv"});
+    for (const char* out : {"json", "fit-confidence", "reliability"})
+        if (args.has(out))
+            spvloc::cli::refuse_overwriting(args.str(out), out,
+                                            {model, set.folder / "testset.csv"});
     if (limit > 0 && std::size_t(limit) < set.queries.size())
         set.queries.resize(std::size_t(limit));
     const spvloc::io::SafeTensors weights(model);
@@ -112,11 +159,13 @@ int run(const Args& args) {
     };
     std::fprintf(stderr,
                  "eval: %zu queries, model %s (%s), %s grid %.2f m at z %.2f m, top %d, "
-                 "refine %d (of %d candidates), candidate spacing %.2f m\n",
+                 "refine %d (of %d candidates), candidate spacing %.2f m, verify %d (weight "
+                 "%.2f)\n",
                  set.queries.size(), model.c_str(), arch.c_str(),
                  std::string(loc::grid_scheme_name(grid.scheme)).c_str(), grid.step_mm * 1e-3,
                  grid.height_mm * 1e-3, options.top_n, options.refine_iterations,
-                 options.refine_candidates, options.candidate_spacing_m);
+                 options.refine_candidates, options.candidate_spacing_m, options.verify_candidates,
+                 options.verify_weight);
     const loc::EvaluationReport report =
         spvloc::cli::with_architecture(weights, [&]<class Config>() {
             return evaluate<Config>(set, weights, grid, options, eval_options);
@@ -126,14 +175,25 @@ int run(const Args& args) {
         const std::string path = args.str("json");
         spvloc::write_file_atomic(path, loc::report_json(report).dump(2) + "\n");
     }
+    if (args.has("reliability")) {
+        if (!report.calibration)
+            throw spvloc::config_error("--reliability: the model has no confidence for these "
+                                       "options (fit one with --fit-confidence)");
+        spvloc::io::write_image(args.str("reliability"),
+                                loc::reliability_diagram(*report.calibration));
+    }
+    if (args.has("fit-confidence"))
+        fit_confidence(report, weights, options, args.str("fit-confidence"));
     return 0;
 }
 
 const spvloc::cli::Registrar registrar{
     "eval",
     {"eval --testset DIR --model M.safetensors [--grid global|rooms] [--grid-step M] "
-     "[--height M] [--refine K] [--refine-candidates M] [--candidate-spacing D] [--top N] "
-     "[--json OUT] [--threads N] [--limit N]",
+     "[--height M] [--protocol recommended|paper] [--top N] [--refine K] "
+     "[--refine-candidates M] [--candidate-spacing D] [--verify M] [--verify-weight W] "
+     "[--json OUT] [--reliability OUT.png] [--fit-confidence OUT.safetensors] [--threads N] "
+     "[--limit N]",
      "localize every query of a test set; recalls, medians, chance level, timing",
      {"help"},
      run}};

@@ -2,6 +2,7 @@
 /// @file `spvloc localize`: 6-DoF pose of one photo (or of every photo of a folder or list file)
 /// in a scene, from the scene itself (references prepared on the fly) or from a reference cache.
 #include <algorithm>
+#include <cmath>
 #include <cctype>
 #include <cstdio>
 #include <filesystem>
@@ -71,6 +72,9 @@ std::vector<std::string> query_images(const Args& args) {
 
 nlohmann::ordered_json result_json(const loc::LocalizeResult& r, double prepare_ms) {
     nlohmann::ordered_json j;
+    j["confidence"] = std::isfinite(r.confidence) ? nlohmann::ordered_json(r.confidence)
+                                                   : nlohmann::ordered_json(nullptr);
+    j["ambiguous"] = r.ambiguous;
     j["candidates"] = nlohmann::ordered_json::array();
     // The final estimate first, then the other candidates in score order, each with its
     // refined pose (and that refinement's score) when it was refined.
@@ -84,6 +88,8 @@ nlohmann::ordered_json result_json(const loc::LocalizeResult& r, double prepare_
                                   {"reference_index", c.reference_index}};
         if (!c.refinement.empty())
             cj["refined_score"] = c.refinement.back().score;
+        if (c.verification >= 0.0f)
+            cj["verification"] = c.verification;
         j["candidates"].push_back(cj);
     }
     const auto& t = r.timing;
@@ -96,6 +102,7 @@ nlohmann::ordered_json result_json(const loc::LocalizeResult& r, double prepare_
     tj["pose"] = t.pose_ms;
     tj["viewport"] = t.viewport_ms;
     tj["refine"] = t.refine_ms;
+    tj["verify"] = t.verify_ms;
     tj["total"] = t.total_ms;
     j["timing_ms"] = tj;
     return j;
@@ -113,6 +120,11 @@ void print_text(const std::string& image, const loc::LocalizeResult& r,
                 "refinement steps\n",
                 best.reference_index, refs.rooms[std::size_t(best.reference_index)], r.chosen + 1,
                 best.score, r.candidates.size(), r.refinement().size());
+    if (std::isfinite(r.confidence) || r.ambiguous)
+        std::printf("  confidence %s%s\n",
+                    std::isfinite(r.confidence) ? std::to_string(r.confidence).substr(0, 4).c_str()
+                                                : "unknown",
+                    r.ambiguous ? ", ambiguous: another place ranks almost as high" : "");
     if (gt) {
         const auto e = spvloc::geometry::pose_error(p, *gt);
         std::printf("  error vs ground truth: %.3f m (%.3f m in xy), yaw %.1f deg\n",
@@ -120,9 +132,9 @@ void print_text(const std::string& image, const loc::LocalizeResult& r,
     }
     const auto& t = r.timing;
     std::printf("  timing: preprocess %.1f ms, encode %.1f ms, score %.1f ms (%d refs), pose %.1f "
-                "ms, viewport %.1f ms, refine %.1f ms, total %.1f ms\n",
+                "ms, viewport %.1f ms, refine %.1f ms, verify %.1f ms, total %.1f ms\n",
                 t.preprocess_ms, t.encode_ms, t.score_ms, refs.size(), t.pose_ms, t.viewport_ms,
-                t.refine_ms, t.total_ms);
+                t.refine_ms, t.verify_ms, t.total_ms);
 }
 
 int run(const Args& args) {
@@ -177,14 +189,16 @@ int run(const Args& args) {
     } else {
         scene_path = args.str("scene");
     }
-    // The scene is needed to prepare references, to refine and to draw the picture.
-    const bool need_scene = !cached || options.refine_iterations > 0 || !viz.empty();
+    // The scene is needed to prepare references, to refine, to verify and to draw the picture.
+    const bool need_scene = !cached || options.refine_iterations > 0 ||
+                            options.verify_candidates > 0 || !viz.empty();
     std::unique_ptr<spvloc::scene::Scene> scene;
     std::unique_ptr<spvloc::render::SceneRenderer> renderer;
     if (need_scene) {
         if (scene_path.empty() || !fs::exists(scene_path))
             throw spvloc::config_error("the cache's scene '" + scene_path +
-                                       "' is not available (needed for --refine / --viz)");
+                                       "' is not available (needed for --refine, --verify (on by default; --verify 0 "
+                                       "goes without) and --viz)");
         scene = std::make_unique<spvloc::scene::Scene>(spvloc::scene::read_scene(scene_path));
         if (cached) {
             const std::string what = "reference cache '" + args.str("cache") + "'";
@@ -265,8 +279,8 @@ int run(const Args& args) {
 const spvloc::cli::Registrar registrar{
     "localize",
     {"localize (--scene SCENE | --cache CACHE) --model M (--image IMG | --images DIR | --list "
-     "FILE) --fov DEG [--top N --refine K --refine-candidates M --candidate-spacing D --json "
-     "--viz F.png --gt X,Y,Z,YAW_DEG --threads N --grid global|rooms --grid-step M --height M]",
+     "FILE) --fov DEG [--protocol recommended|paper --top N --refine K --refine-candidates M "
+     "--candidate-spacing D --verify M --verify-weight W --json --viz F.png --gt X,Y,Z,YAW_DEG --threads N --grid global|rooms --grid-step M --height M]",
      "6-DoF pose of a photo in a scene (JSON with --json; one result per image)",
      {"json", "help"},
      run}};

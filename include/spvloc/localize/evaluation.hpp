@@ -16,7 +16,9 @@
 #include <cstdio>
 #include <filesystem>
 #include <functional>
+#include <limits>
 #include <map>
+#include <optional>
 #include <set>
 #include <span>
 #include <string>
@@ -30,22 +32,43 @@
 #include <spvloc/geometry/metrics.hpp>
 #include <spvloc/geometry/pose.hpp>
 #include <spvloc/io/image.hpp>
+#include <spvloc/localize/confidence.hpp>
 #include <spvloc/localize/testset.hpp>
 
 namespace spvloc::localize {
+
+/// What a localizer knows of one ranked estimate besides its pose, for the per-query records
+/// (EvaluationReport::records); NaN where it does not know.
+struct EstimateSignals {
+    double score = std::numeric_limits<double>::quiet_NaN();         ///< matching score
+    double refined_score = std::numeric_limits<double>::quiet_NaN(); ///< after refinement
+    double verification = std::numeric_limits<double>::quiet_NaN();  ///< render-and-compare
+};
+
+/// A localizer's answer to one query: its estimates, best first, (empty, or one per estimate)
+/// their signals, and what it knows of the first one's confidence. A plain list of poses
+/// converts to it.
+struct RankedEstimates {
+    std::vector<geometry::Pose> poses;
+    std::vector<EstimateSignals> signals;
+    ConfidenceFeatures features;
+    double confidence = std::numeric_limits<double>::quiet_NaN(); ///< NaN: none
+    RankedEstimates(std::vector<geometry::Pose> p = {}, std::vector<EstimateSignals> s = {})
+        : poses(std::move(p)), signals(std::move(s)) {}
+};
 
 /// A localizer as the evaluation drives it. `prepare(scene_folder)` makes the scene current
 /// (grid, reference panoramas, features) and returns its reference positions (world metres,
 /// the chance level draws from them); `localize(image, fov_rad)` returns the ranked
 /// world_from_camera estimates (best first, OpenCV axes, metres) of one query in the current
-/// scene, given its full horizontal FoV in radians; `room_at(x_m, y_m)` is the index of the
+/// scene, given its full horizontal FoV in radians, as poses or RankedEstimates; `room_at(x_m, y_m)` is the index of the
 /// current scene's room whose floor holds that point, or -1 (scene::room_at).
 template <class B>
 concept EvaluationBackend = requires(B& backend, const std::filesystem::path& scene,
                                      const io::Image& image, double fov_rad, double x_m,
                                      double y_m) {
     { backend.prepare(scene) } -> std::convertible_to<std::vector<Eigen::Vector3d>>;
-    { backend.localize(image, fov_rad) } -> std::convertible_to<std::vector<geometry::Pose>>;
+    { backend.localize(image, fov_rad) } -> std::convertible_to<RankedEstimates>;
     { backend.room_at(x_m, y_m) } -> std::convertible_to<int>;
 };
 
@@ -87,6 +110,25 @@ struct SceneResult {
     double top3_recall_1m = 0.0; ///< one of the first 3 within 1 m
 };
 
+/// One estimate of one query as the records keep it: its errors and signals.
+struct EstimateRecord {
+    geometry::PoseError error;
+    EstimateSignals signals;
+};
+
+/// One query of a test set as evaluated: its folder (TestQuery::path) and its estimates, best
+/// first, so that re-rankings and confidences can be studied and fitted offline.
+struct QueryRecord {
+    std::string query;
+    std::vector<EstimateRecord> estimates;
+    ConfidenceFeatures features;                                  ///< of the first estimate
+    double confidence = std::numeric_limits<double>::quiet_NaN(); ///< NaN: none
+    /// The first estimate lies within 1 m (3-D) of the truth: what the confidence predicts.
+    [[nodiscard]] bool hit() const noexcept {
+        return !estimates.empty() && estimates.front().error.translation_m < 1.0;
+    }
+};
+
 /// Result of evaluating a test set.
 struct EvaluationReport {
     std::size_t query_count = 0;
@@ -102,6 +144,9 @@ struct EvaluationReport {
     double queries_per_s = 0.0;        ///< queries / total time inside localize()
     double prepare_s_per_scene = 0.0;  ///< total time inside prepare() / scenes
     std::vector<SceneResult> scenes;   ///< per scene, in order of first appearance
+    std::vector<QueryRecord> records;  ///< per query, in test-set order
+    /// Of the top-1 confidences against QueryRecord::hit, when every query has a confidence.
+    std::optional<Calibration> calibration;
 };
 
 /// Runtime options of evaluate_test_set.
@@ -199,6 +244,9 @@ template <EvaluationBackend Backend>
     }
     const std::size_t n = set.queries.size();
     std::vector<std::vector<geometry::Pose>> estimates(n);
+    std::vector<std::vector<EstimateSignals>> signals(n);
+    std::vector<ConfidenceFeatures> features(n);
+    std::vector<double> confidence(n);
     std::vector<geometry::Pose> truth(n);
     std::vector<double> chance(n);
     std::vector<QueryRooms> rooms(n);
@@ -228,8 +276,16 @@ template <EvaluationBackend Backend>
                     std::to_string(image.width) + ", the test set says " +
                     std::to_string(set.image_size) + "x" + std::to_string(set.image_size));
             const auto t1 = clock::now();
-            estimates[i] = backend.localize(image, deg_to_rad(q.fov_deg));
+            RankedEstimates answer = backend.localize(image, deg_to_rad(q.fov_deg));
             localize_s += std::chrono::duration<double>(clock::now() - t1).count();
+            if (!answer.signals.empty() && answer.signals.size() != answer.poses.size())
+                throw config_error("evaluation: " + std::to_string(answer.signals.size()) +
+                                   " signals for " + std::to_string(answer.poses.size()) +
+                                   " estimates");
+            estimates[i] = std::move(answer.poses);
+            signals[i] = std::move(answer.signals);
+            features[i] = answer.features;
+            confidence[i] = answer.confidence;
             truth[i] = ground_truth_pose(q, set.roll_axis);
             chance[i] = chance_within_1m(references, truth[i].position_m());
             const auto room_of = [&](const geometry::Pose& p) {
@@ -254,6 +310,20 @@ template <EvaluationBackend Backend>
         scenes[s].top3_recall_1m = m.top3_6d.recall_1m;
     }
     report.scenes = std::move(scenes);
+    for (std::size_t i = 0; i < n; ++i) {
+        QueryRecord record{set.queries[i].path, {}, features[i], confidence[i]};
+        for (std::size_t k = 0; k < estimates[i].size(); ++k)
+            record.estimates.push_back({geometry::pose_error(estimates[i][k], truth[i]),
+                                        signals[i].empty() ? EstimateSignals{} : signals[i][k]});
+        report.records.push_back(std::move(record));
+    }
+    if (std::all_of(confidence.begin(), confidence.end(),
+                    [](double c) { return std::isfinite(c); })) {
+        std::vector<std::uint8_t> hits;
+        for (const QueryRecord& q : report.records)
+            hits.push_back(q.hit());
+        report.calibration = localize::calibration(confidence, hits);
+    }
     report.scene_count = scene_order.size();
     report.references_per_scene = double(reference_count) / double(scene_order.size());
     report.queries_per_s = localize_s > 0.0 ? double(n) / localize_s : 0.0;
@@ -266,7 +336,11 @@ template <EvaluationBackend Backend>
 /// recall_10cm, recall_25cm, recall_50cm, recall_1m, recall_1m_30deg, top3_recall_1m
 /// (fractions), median_terr_cm and median_rerr_deg (null when no query is within 1 m);
 /// "rooms" holds the RoomSplit's fractions under their member names; "scenes" is a list of
-/// {"scene", "queries", "references", "rooms", "recall_1m", "top3_recall_1m"} (SceneResult).
+/// {"scene", "queries", "references", "rooms", "recall_1m", "top3_recall_1m"} (SceneResult);
+/// "queries" is a list of {"query", "confidence", "features": [best, margin2, margin3],
+/// "estimates": [{"terr_m", "terr_2d_m", "rerr_deg", "score", "refined_score", "verification"}]}
+/// (QueryRecord, best first; unknown values null); "calibration" ({"ece", "auroc", "bins": [{"lo",
+/// "hi", "count", "mean_confidence", "accuracy"}]}) is there when every query has a confidence.
 [[nodiscard]] inline nlohmann::ordered_json report_json(const EvaluationReport& r) {
     const auto number = [](double v) {
         return std::isfinite(v) ? nlohmann::ordered_json(v) : nlohmann::ordered_json(nullptr);
@@ -304,6 +378,34 @@ template <EvaluationBackend Backend>
                                {"rooms", sc.rooms},
                                {"recall_1m", sc.recall_1m},
                                {"top3_recall_1m", sc.top3_recall_1m}});
+    j["queries"] = nlohmann::ordered_json::array();
+    for (const QueryRecord& q : r.records) {
+        nlohmann::ordered_json list = nlohmann::ordered_json::array();
+        for (const EstimateRecord& e : q.estimates)
+            list.push_back({{"terr_m", number(e.error.translation_m)},
+                            {"terr_2d_m", number(e.error.translation_2d_m)},
+                            {"rerr_deg", number(e.error.rotation_deg)},
+                            {"score", number(e.signals.score)},
+                            {"refined_score", number(e.signals.refined_score)},
+                            {"verification", number(e.signals.verification)}});
+        j["queries"].push_back(
+            {{"query", q.query},
+             {"confidence", number(q.confidence)},
+             {"features", {q.features.best, q.features.margin2, q.features.margin3}},
+             {"estimates", std::move(list)}});
+    }
+    if (r.calibration) {
+        nlohmann::ordered_json bins = nlohmann::ordered_json::array();
+        for (const ReliabilityBin& b : r.calibration->bins)
+            bins.push_back({{"lo", b.lo},
+                            {"hi", b.hi},
+                            {"count", b.count},
+                            {"mean_confidence", b.mean_confidence},
+                            {"accuracy", b.accuracy}});
+        j["calibration"] = {{"ece", number(r.calibration->ece)},
+                            {"auroc", number(r.calibration->auroc)},
+                            {"bins", std::move(bins)}};
+    }
     return j;
 }
 
@@ -340,6 +442,12 @@ template <EvaluationBackend Backend>
                   100.0 * r.chance_recall_1m, r.queries_per_s, r.prepare_s_per_scene,
                   r.references_per_scene);
     out += line;
+    if (r.calibration) {
+        std::snprintf(line, sizeof line,
+                      "confidence of the top-1 against 'within 1 m': ECE %.3f, AUROC %.3f\n",
+                      r.calibration->ece, r.calibration->auroc);
+        out += line;
+    }
     return out;
 }
 

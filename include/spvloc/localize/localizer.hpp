@@ -15,9 +15,11 @@
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <numeric>
 #include <optional>
+#include <string>
 #include <tuple>
 #include <vector>
 
@@ -26,6 +28,7 @@
 #include <spvloc/core/error.hpp>
 #include <spvloc/geometry/pinhole.hpp>
 #include <spvloc/geometry/pose.hpp>
+#include <spvloc/localize/confidence.hpp>
 #include <spvloc/localize/preprocess.hpp>
 #include <spvloc/localize/reference_set.hpp>
 #include <spvloc/nn/network.hpp>
@@ -50,9 +53,40 @@ struct LocalizeOptions {
     /// the best candidate_pool_factor · top_n references. 0 takes the top n by score, as the
     /// reference does.
     double candidate_spacing_m = 0.0;
+    /// Candidates verified by render-and-compare (best first, at most top_n): the room's
+    /// semantic view at each one's final pose, rendered with the query's camera, is compared
+    /// with the query semantics the layout decoder reads from the photo (Candidate::
+    /// verification); the final estimate is the verified candidate with the highest
+    /// score + verify_weight · verification. 0 verifies nothing, as the reference does.
+    int verify_candidates = 0;
+    double verify_weight = 1.0;
     bool viewport_box = true;   ///< decode the best anchor's box in the top-1 panorama
     bool viewport_mask = false; ///< run the mask decoder on the top-1 panorama
 };
+
+/// The pipeline `spvloc localize` and `eval` run by default, the best measured on the selection
+/// set (docs/localization.md, "Verification and confidence"): the top 3 at distinct places
+/// (1 m apart), each verified by render-and-compare, the best score + verification chosen.
+/// A default-constructed LocalizeOptions is the reference's (the paper's) protocol instead.
+[[nodiscard]] inline LocalizeOptions recommended_options() {
+    LocalizeOptions o;
+    o.top_n = 3;
+    o.candidate_spacing_m = 1.0;
+    o.verify_candidates = 3;
+    o.verify_weight = 1.0;
+    return o;
+}
+
+/// The options that change candidates and their scores, as one line: a ConfidenceModel is
+/// valid for the options it was fitted with only.
+[[nodiscard]] inline std::string pipeline_key(const LocalizeOptions& o) {
+    char buf[160];
+    std::snprintf(buf, sizeof buf,
+                  "top %d, refine %d of %d, spacing %.3g m, verify %d weight %.3g", o.top_n,
+                  o.refine_iterations, o.refine_candidates, o.candidate_spacing_m,
+                  o.verify_candidates, o.verify_weight);
+    return buf;
+}
 
 /// One refinement iteration: the panorama rendered at the previous estimate and its result.
 struct RefinementStep {
@@ -71,6 +105,9 @@ struct Candidate {
     Eigen::Vector3d delta_t_m = Eigen::Vector3d::Zero(); ///< network Δt, world axes
     Eigen::Vector3d log_q = Eigen::Vector3d::Zero();     ///< network rotation output
     std::vector<RefinementStep> refinement;              ///< empty unless it was refined
+    /// Fraction of the photo's pixels whose rendered class at final_pose() is the decoded
+    /// query class, in [0, 1]; negative unless it was verified.
+    float verification = -1.0f;
 
     /// The estimate after its refinement: the last step's pose, or the initial one.
     [[nodiscard]] const geometry::Pose& final_pose() const noexcept {
@@ -81,14 +118,16 @@ struct Candidate {
 /// Wall-clock time of each stage in milliseconds.
 struct LocalizeTiming {
     double preprocess_ms = 0, encode_ms = 0, score_ms = 0, pose_ms = 0, viewport_ms = 0,
-           refine_ms = 0, total_ms = 0;
+           refine_ms = 0, verify_ms = 0, total_ms = 0;
 };
 
 /// The outcome of one localization.
 struct LocalizeResult {
     std::vector<Candidate> candidates; ///< top n, best score first (spaced ones first if spaced)
     std::vector<float> scores;         ///< score of every reference, ReferenceSet order
-    int chosen = 0; ///< the candidate giving the final estimate (0 unless re-ranked by refinement)
+    /// The candidate giving the final estimate (0 unless re-ranked by refinement or
+    /// verification).
+    int chosen = 0;
     geometry::Pose pose; ///< the final estimate: candidates[chosen].final_pose()
     /// Best anchor's decoded box in the top-1 panorama (x1, y1, x2, y2) in panorama pixels;
     /// x2 > 256 when it crosses the seam. All zero when not requested.
@@ -96,6 +135,12 @@ struct LocalizeResult {
     /// Viewport mask of the top-1 panorama (128×256, 0/1), empty unless requested.
     std::vector<std::uint8_t> mask;
     double fov_rad = 0.0; ///< horizontal FoV the network was conditioned on
+    ConfidenceFeatures confidence_features; ///< of the final estimate
+    /// Probability that the final estimate lies within 1 m of the truth, from the weights'
+    /// ConfidenceModel; NaN when the weights have none or it was fitted for other options.
+    double confidence = std::numeric_limits<double>::quiet_NaN();
+    /// The best candidate at a distinct place ranks within ambiguity_margin of the final one.
+    bool ambiguous = false;
     LocalizeTiming timing;
 
     [[nodiscard]] int best_reference() const noexcept {
@@ -202,6 +247,9 @@ template <nn::NetworkConfig Config> class Localizer {
     Localizer(const S& weights, const ReferenceSet& refs,
               const render::SceneRenderer* renderer = nullptr, int max_batch = 8)
         : net_(weights, max_batch), refs_(&refs), renderer_(renderer) {
+        if constexpr (nn::HasMetadata<S>)
+            if (const auto m = weights.metadata(confidence_metadata_key))
+                confidence_ = ConfidenceModel::from_json(*m, nn::describe_source(weights));
         if (refs.architecture != Config::name)
             throw config_error("reference set was encoded by a '" + refs.architecture +
                                "' model, the localizer runs '" + std::string(Config::name) + "'");
@@ -252,6 +300,15 @@ template <nn::NetworkConfig Config> class Localizer {
         if (!std::isfinite(options.candidate_spacing_m) || options.candidate_spacing_m < 0.0)
             throw config_error("candidate_spacing_m must be a finite distance >= 0, got " +
                                std::to_string(options.candidate_spacing_m));
+        if (options.verify_candidates < 0 || options.verify_candidates > options.top_n)
+            throw config_error(
+                "verify_candidates must be in [0, top_n = " + std::to_string(options.top_n) +
+                "], got " + std::to_string(options.verify_candidates));
+        if (options.verify_candidates > 0 && !renderer_)
+            throw config_error("verification needs the scene (a SceneRenderer), none was given");
+        if (!std::isfinite(options.verify_weight) || options.verify_weight < 0.0)
+            throw config_error("verify_weight must be a finite weight >= 0, got " +
+                               std::to_string(options.verify_weight));
         if (options.refine_candidates > 1 && options.refine_iterations == 0)
             throw config_error("refine_candidates = " + std::to_string(options.refine_candidates) +
                                " re-ranks by refinement, but refine_iterations is 0");
@@ -316,9 +373,31 @@ template <nn::NetworkConfig Config> class Localizer {
             res.pose = res.candidates[std::size_t(res.chosen)].final_pose();
         }
         const auto t6 = clock::now();
+        if (options.verify_candidates > 0) {
+            verify(camera, std::min(options.verify_candidates, n), res);
+            res.chosen = 0;
+            for (int i = 1; i < std::min(options.verify_candidates, n); ++i)
+                if (ranking_score(res.candidates[std::size_t(i)], options) >
+                    ranking_score(res.candidates[std::size_t(res.chosen)], options))
+                    res.chosen = i;
+            res.pose = res.candidates[std::size_t(res.chosen)].final_pose();
+        }
+        rate(options, res);
+        const auto t7 = clock::now();
         res.timing = {ms(t0, t1), ms(t1, t2), ms(t2, t3), ms(t3, t4),
-                      ms(t4, t5), ms(t5, t6), ms(t0, t6)};
+                      ms(t4, t5), ms(t5, t6), ms(t6, t7), ms(t0, t7)};
         return res;
+    }
+
+    /// What the final estimate is chosen by: the last refinement step's score when the
+    /// candidate was refined (otherwise its reference's), plus verify_weight · verification
+    /// when it was verified.
+    [[nodiscard]] static double ranking_score(const Candidate& c,
+                                              const LocalizeOptions& options) noexcept {
+        const double matching =
+            c.refinement.empty() ? double(c.score) : double(c.refinement.back().score);
+        return c.verification < 0.0f ? matching
+                                     : matching + options.verify_weight * double(c.verification);
     }
 
   private:
@@ -374,6 +453,78 @@ template <nn::NetworkConfig Config> class Localizer {
         }
     }
 
+    /// The final estimate's ConfidenceFeatures, ambiguity and (with a model fitted for these
+    /// options) confidence.
+    void rate(const LocalizeOptions& options, LocalizeResult& res) const {
+        const Candidate& chosen = res.candidates[std::size_t(res.chosen)];
+        const double best = ranking_score(chosen, options);
+        std::vector<double> elsewhere; // ranking scores of the candidates at distinct places
+        for (const Candidate& c : res.candidates)
+            if ((c.final_pose().position_m() - chosen.final_pose().position_m())
+                    .head<2>()
+                    .norm() >= distinct_place_m)
+                elsewhere.push_back(ranking_score(c, options));
+        std::sort(elsewhere.rbegin(), elsewhere.rend());
+        elsewhere.resize(2, 0.0); // a missing competitor scores 0
+        res.confidence_features = {best, best - elsewhere[0], best - elsewhere[1]};
+        res.ambiguous = res.confidence_features.margin2 < ambiguity_margin;
+        if (confidence_ && confidence_->pipeline == pipeline_key(options))
+            res.confidence = (*confidence_)(res.confidence_features);
+    }
+
+    /// Render-and-compare of the first `k` candidates (Candidate::verification): the layout
+    /// decoder's per-pixel classes of the query (argmax of its semantic logits, S×S over the
+    /// padded square) against the semantic view of the candidate's room at its final pose,
+    /// rendered with the padded camera scaled to S×S (at refinement_position, so that an
+    /// estimate off every floor is rendered from the nearest one); only the photo's pixels of
+    /// the square count.
+    void verify(const geometry::PinholeCamera& camera, int k, LocalizeResult& res) {
+        constexpr int s = Config::query_size;
+        net_.embed(query_, embedding_);
+        net_.decode_layout(embedding_, layout_);
+        const float* logits = layout_.data() + 3 * s * s; // after the 3 normal channels
+        decoded_.resize(std::size_t(s) * s);
+        for (std::size_t i = 0; i < decoded_.size(); ++i) {
+            int best = 0;
+            for (int c = 1; c < scene::semantic_class_count; ++c)
+                if (logits[std::size_t(c) * s * s + i] > logits[std::size_t(best) * s * s + i])
+                    best = c;
+            decoded_[i] = std::uint8_t(best);
+        }
+        const geometry::PinholeCamera square = padded_camera(camera);
+        const double scale = double(s) / double(square.width());
+        Eigen::Matrix3d kq = square.k();
+        kq.topRows<2>() *= scale;
+        kq(0, 2) += 0.5 * scale - 0.5; // pixel centres at integers: c' = (c + ½)·scale − ½
+        kq(1, 2) += 0.5 * scale - 0.5;
+        const geometry::PinholeCamera small = geometry::PinholeCamera::from_k(kq, s, s);
+        const SquarePadding pad = square_padding(camera.width(), camera.height());
+        const auto inside = [&](int px, double start, int extent) {
+            const double x = (px + 0.5) / scale - 0.5; // pixel centre in the padded square
+            return x >= start - 0.5 && x < start + extent - 0.5;
+        };
+        for (int i = 0; i < k; ++i) {
+            Candidate& c = res.candidates[std::size_t(i)];
+            const geometry::Pose& estimate = c.final_pose();
+            const Eigen::Vector3d at =
+                refinement_position(renderer_->scene(), estimate.position_m()).first;
+            const render::GBuffer view = renderer_->perspective(
+                geometry::Pose(estimate.rotation(), at), small, render::Extent::room);
+            std::size_t agree = 0, counted = 0;
+            for (int r = 0; r < s; ++r) {
+                if (!inside(r, pad.top, camera.height()))
+                    continue;
+                for (int col = 0; col < s; ++col)
+                    if (inside(col, pad.left, camera.width())) {
+                        const std::size_t j = std::size_t(r) * s + std::size_t(col);
+                        agree += view.semantic[j] == decoded_[j];
+                        ++counted;
+                    }
+            }
+            c.verification = counted ? float(double(agree) / double(counted)) : 0.0f;
+        }
+    }
+
     /// One refinement iteration from `estimate` (reference section 7.9): render a panorama at
     /// the estimate, encode it, score it, run the pose head; new position = render position + Δt.
     RefinementStep refine(const geometry::Pose& estimate, float fov_rad) {
@@ -398,7 +549,9 @@ template <nn::NetworkConfig Config> class Localizer {
     const render::SceneRenderer* renderer_;
     nn::QueryFeatures query_;
     nn::PoseOutputs pose_out_;
-    tensor::Tensor<float> selected_, r_star_, r_star_up_, pano_;
+    tensor::Tensor<float> selected_, r_star_, r_star_up_, pano_, embedding_, layout_;
+    std::vector<std::uint8_t> decoded_; ///< the query's decoded classes (verify)
+    std::optional<ConfidenceModel> confidence_; ///< from the weights' metadata
 };
 
 } // namespace spvloc::localize

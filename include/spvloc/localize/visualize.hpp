@@ -22,6 +22,7 @@
 #include <spvloc/geometry/perspective_crop.hpp>
 #include <spvloc/geometry/pinhole.hpp>
 #include <spvloc/geometry/pose.hpp>
+#include <spvloc/localize/confidence.hpp>
 #include <spvloc/localize/grid.hpp>
 #include <spvloc/localize/localizer.hpp>
 #include <spvloc/localize/reference_set.hpp>
@@ -364,6 +365,10 @@ inline std::string fixed(double v, int digits) {
                           detail::fixed(pose.position_m().y(), 2) + ", " +
                           detail::fixed(pose.position_m().z(), 2) + ") M  YAW " +
                           detail::fixed(rad_to_deg(geometry::yaw_rad(pose)), 1);
+    if (std::isfinite(in.result.confidence))
+        caption += "   CONFIDENCE " + detail::fixed(in.result.confidence, 2);
+    if (in.result.ambiguous)
+        caption += "   AMBIGUOUS";
     if (in.truth) {
         const auto e = geometry::pose_error(pose, *in.truth);
         caption += "   ERROR " + detail::fixed(e.translation_m, 2) + " M  YAW " +
@@ -372,6 +377,39 @@ inline std::string fixed(double v, int digits) {
     cv.text(gap, y, caption, ink);
     cv.rect(gap, y + label, width - gap, y + label + plan_h - 1, {200, 200, 200}, 1.0);
     detail::draw_floor_plan(cv, in, gap + 1, y + label + 1, width - 2 * gap - 2, plan_h - 2);
+    return cv.image();
+}
+
+/// The reliability diagram of a Calibration: per bin, a bar of the fraction of hits over the
+/// bin's confidences, a dot at its mean confidence, its query count below; the diagonal is
+/// perfect calibration; ECE and AUROC in the title.
+[[nodiscard]] inline geometry::ImageU8 reliability_diagram(const Calibration& c) {
+    constexpr int size = 520, left = 70, top = 50, plot = 400;
+    Canvas cv(size, size + 20, {250, 250, 250});
+    const Rgb ink{30, 30, 30}, bar{70, 120, 200}, dot{220, 60, 30};
+    cv.text(left, 14,
+            "RELIABILITY  ECE " + detail::fixed(c.ece, 3) + "  AUROC " + detail::fixed(c.auroc, 3),
+            ink);
+    const auto x_px = [&](double v) { return left + v * plot; };
+    const auto y_px = [&](double v) { return top + (1.0 - v) * plot; };
+    for (const ReliabilityBin& b : c.bins) {
+        const double x0 = x_px(b.lo) + 2, x1 = x_px(b.hi) - 2;
+        if (b.count > 0) {
+            for (int y = int(y_px(b.accuracy)); y < int(y_px(0.0)); ++y)
+                for (int x = int(x0); x <= int(x1); ++x)
+                    cv.blend(x, y, bar, 0.8f);
+            cv.disc(x_px(b.mean_confidence), y_px(b.accuracy), 4.0, dot);
+        }
+        cv.text(int(x0), top + plot + 26, std::to_string(b.count), ink, 1);
+    }
+    cv.line(x_px(0), y_px(0), x_px(1), y_px(1), {150, 150, 150}, 1.5);
+    cv.rect(x_px(0), y_px(1), x_px(1), y_px(0), ink, 1.5);
+    for (const double v : {0.0, 0.5, 1.0}) {
+        cv.text(int(x_px(v)) - 8, top + plot + 8, detail::fixed(v, 1), ink, 1);
+        cv.text(left - 30, int(y_px(v)) - 3, detail::fixed(v, 1), ink, 1);
+    }
+    cv.text(left + plot / 2 - 90, top + plot + 44, "CONFIDENCE (QUERIES PER BIN ABOVE)", ink, 1);
+    cv.text(8, top - 20, "WITHIN 1 M", ink, 1);
     return cv.image();
 }
 
