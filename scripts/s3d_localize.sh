@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # Localization on the real Structured3D apartment (models/README.md, "Real scene"): queries
 # cropped from the dataset's own photoreal panoramas, and from our renders of the same scene at
-# the same poses (same crops, our RGB renderer), scored with `spvloc eval` (no refinement).
+# the same poses (same crops, our RGB renderer), scored with `spvloc eval`: the default
+# (recommended) pipeline into OUT/eval_KIND.json, the paper's protocol into
+# OUT/eval_KIND_paper.json.
 # The gap between the two is the appearance gap; the second against the held-out set is the
 # layout gap. Measuring only: the scene is never trained on nor committed; skips when absent.
 #   [PER_PANO=20] scripts/s3d_localize.sh MODEL [OUT=s3d_eval] [SCENE=../shared/data/structured3d/scene_03262]
@@ -43,7 +45,10 @@ for kind in photoreal ours; do
   [[ -f "$set_dir/testset.csv" ]] ||
     "$spvloc" testset "$src" --out "$set_dir" --fov 90 --pitch-range 10 --roll-range 10 \
       --per-pano "${PER_PANO:-20}" --furniture both --seed 1 >/dev/null
-  echo "== $kind"
-  "$spvloc" eval --testset "$set_dir" --model "$model" --refine 0 --json "$out/eval_$kind.json" |
-    grep -E '^(6D|rooms:|chance)'
+  echo "== $kind, recommended pipeline"
+  "$spvloc" eval --testset "$set_dir" --model "$model" --json "$out/eval_$kind.json" |
+    grep -E '^(6D|rooms:|chance|confidence)'
+  echo "== $kind, paper protocol"
+  "$spvloc" eval --testset "$set_dir" --model "$model" --protocol paper \
+    --json "$out/eval_${kind}_paper.json" | grep -E '^(6D|rooms:)'
 done

@@ -321,24 +321,29 @@ TEST_CASE("verification: render-and-compare agreement, re-ranking, confidence an
     CHECK(by_verification.pose.position_m() ==
           by_verification.candidates[std::size_t(most)].pose.position_m());
 
-    // Features: the chosen ranking score and its margins to the best two at distinct places.
+    // Features: each candidate's ranking score and its margins to the best two candidates at
+    // distinct places from it; the result's are the chosen one's.
     opt.verify_weight = 1.0;
     const auto r = loc.localize(img, pi / 2, opt);
     const auto rank = [&](const localize::Candidate& c) {
         return double(c.score) + (c.verification < 0 ? 0.0 : double(c.verification));
     };
+    for (const auto& c : r.candidates) {
+        std::vector<double> elsewhere;
+        for (const auto& o : r.candidates)
+            if ((o.pose.position_m() - c.pose.position_m()).head<2>().norm() >= 1.0)
+                elsewhere.push_back(rank(o));
+        std::sort(elsewhere.rbegin(), elsewhere.rend());
+        elsewhere.resize(2, 0.0);
+        CHECK(c.confidence_features.best == doctest::Approx(rank(c)));
+        CHECK(c.confidence_features.margin2 == doctest::Approx(rank(c) - elsewhere[0]));
+        CHECK(c.confidence_features.margin3 == doctest::Approx(rank(c) - elsewhere[1]));
+        CHECK(std::isnan(c.confidence)); // these weights carry no confidence model
+    }
     const auto& chosen = r.candidates[std::size_t(r.chosen)];
-    std::vector<double> elsewhere;
-    for (const auto& c : r.candidates)
-        if ((c.pose.position_m() - chosen.pose.position_m()).head<2>().norm() >= 1.0)
-            elsewhere.push_back(rank(c));
-    std::sort(elsewhere.rbegin(), elsewhere.rend());
-    elsewhere.resize(2, 0.0);
-    CHECK(r.confidence_features.best == doctest::Approx(rank(chosen)));
-    CHECK(r.confidence_features.margin2 == doctest::Approx(rank(chosen) - elsewhere[0]));
-    CHECK(r.confidence_features.margin3 == doctest::Approx(rank(chosen) - elsewhere[1]));
+    CHECK(r.confidence_features.margin2 == chosen.confidence_features.margin2);
     CHECK(r.ambiguous == (r.confidence_features.margin2 < localize::ambiguity_margin));
-    CHECK(std::isnan(r.confidence)); // these weights carry no confidence model
+    CHECK(std::isnan(r.confidence));
 
     // A confidence model in the metadata gives the logistic of the features, for the options
     // it was fitted with only.
@@ -352,6 +357,9 @@ TEST_CASE("verification: render-and-compare agreement, re-ranking, confidence an
     CHECK(rc.confidence ==
           doctest::Approx(1.0 / (1.0 + std::exp(-(1.5 * f.best + 3.0 * f.margin2 -
                                                    0.5 * f.margin3 - 1.0)))));
+    CHECK(rc.confidence == rc.candidates[std::size_t(rc.chosen)].confidence);
+    for (const auto& c : rc.candidates)
+        CHECK(c.confidence == doctest::Approx(m(c.confidence_features)));
     opt.top_n = 5;
     CHECK(std::isnan(calibrated.localize(img, pi / 2, opt).confidence));
     w.meta[localize::confidence_metadata_key] = "{\"weights\": [1, 2]}";

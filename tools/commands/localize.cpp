@@ -90,6 +90,8 @@ nlohmann::ordered_json result_json(const loc::LocalizeResult& r, double prepare_
             cj["refined_score"] = c.refinement.back().score;
         if (c.verification >= 0.0f)
             cj["verification"] = c.verification;
+        cj["confidence"] = std::isfinite(c.confidence) ? nlohmann::ordered_json(c.confidence)
+                                                       : nlohmann::ordered_json(nullptr);
         j["candidates"].push_back(cj);
     }
     const auto& t = r.timing;

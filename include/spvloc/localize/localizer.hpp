@@ -108,6 +108,10 @@ struct Candidate {
     /// Fraction of the photo's pixels whose rendered class at final_pose() is the decoded
     /// query class, in [0, 1]; negative unless it was verified.
     float verification = -1.0f;
+    ConfidenceFeatures confidence_features; ///< its ranking score and margins (rate())
+    /// Probability that final_pose() lies within 1 m of the truth; NaN without a model fitted
+    /// for the options used (LocalizeResult::confidence).
+    double confidence = std::numeric_limits<double>::quiet_NaN();
 
     /// The estimate after its refinement: the last step's pose, or the initial one.
     [[nodiscard]] const geometry::Pose& final_pose() const noexcept {
@@ -137,7 +141,8 @@ struct LocalizeResult {
     double fov_rad = 0.0; ///< horizontal FoV the network was conditioned on
     ConfidenceFeatures confidence_features; ///< of the final estimate
     /// Probability that the final estimate lies within 1 m of the truth, from the weights'
-    /// ConfidenceModel; NaN when the weights have none or it was fitted for other options.
+    /// ConfidenceModel (the chosen candidate's); NaN when the weights have none or it was
+    /// fitted for other options.
     double confidence = std::numeric_limits<double>::quiet_NaN();
     /// The best candidate at a distinct place ranks within ambiguity_margin of the final one.
     bool ambiguous = false;
@@ -453,23 +458,28 @@ template <nn::NetworkConfig Config> class Localizer {
         }
     }
 
-    /// The final estimate's ConfidenceFeatures, ambiguity and (with a model fitted for these
-    /// options) confidence.
+    /// Every candidate's ConfidenceFeatures (against the candidates at distinct places from
+    /// it) and, with a model fitted for these options, its confidence; the final estimate's
+    /// features, confidence and ambiguity.
     void rate(const LocalizeOptions& options, LocalizeResult& res) const {
+        const bool calibrated = confidence_ && confidence_->pipeline == pipeline_key(options);
+        for (Candidate& c : res.candidates) {
+            const double own = ranking_score(c, options);
+            std::vector<double> elsewhere; // ranking scores of the candidates at other places
+            for (const Candidate& o : res.candidates)
+                if ((o.final_pose().position_m() - c.final_pose().position_m()).head<2>().norm() >=
+                    distinct_place_m)
+                    elsewhere.push_back(ranking_score(o, options));
+            std::sort(elsewhere.rbegin(), elsewhere.rend());
+            elsewhere.resize(2, 0.0); // a missing competitor scores 0
+            c.confidence_features = {own, own - elsewhere[0], own - elsewhere[1]};
+            if (calibrated)
+                c.confidence = (*confidence_)(c.confidence_features);
+        }
         const Candidate& chosen = res.candidates[std::size_t(res.chosen)];
-        const double best = ranking_score(chosen, options);
-        std::vector<double> elsewhere; // ranking scores of the candidates at distinct places
-        for (const Candidate& c : res.candidates)
-            if ((c.final_pose().position_m() - chosen.final_pose().position_m())
-                    .head<2>()
-                    .norm() >= distinct_place_m)
-                elsewhere.push_back(ranking_score(c, options));
-        std::sort(elsewhere.rbegin(), elsewhere.rend());
-        elsewhere.resize(2, 0.0); // a missing competitor scores 0
-        res.confidence_features = {best, best - elsewhere[0], best - elsewhere[1]};
+        res.confidence_features = chosen.confidence_features;
+        res.confidence = chosen.confidence;
         res.ambiguous = res.confidence_features.margin2 < ambiguity_margin;
-        if (confidence_ && confidence_->pipeline == pipeline_key(options))
-            res.confidence = (*confidence_)(res.confidence_features);
     }
 
     /// Render-and-compare of the first `k` candidates (Candidate::verification): the layout
