@@ -46,6 +46,8 @@ $out/query.png (${fov_deg} deg FoV). No pose was estimated.
 MSG
   exit 3
 fi
+# The default pipeline: the top 3 places, each verified by rendering the model at its pose;
+# the confidence is the model's calibrated probability of being within 1 m.
 "$spvloc" localize --scene "$out/home" --model "$model" --image "$out/query.png" \
-  --fov "$fov_deg" --grid rooms --refine 1 --gt "$at,$yaw_deg" --viz "$out/result.png"
+  --fov "$fov_deg" --gt "$at,$yaw_deg" --viz "$out/result.png"
 echo "hidden truth: position ($at) m, yaw $yaw_deg deg; picture: $out/result.png"

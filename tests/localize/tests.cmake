@@ -12,7 +12,7 @@ if(SPVLOC_BUILD_TOOLS)
   # name | pass regex | ^-separated arguments after `spvloc localize` (or `spvloc prepare ...`)
   set(loc_cases
     "json_from_cache|\"candidates\": ..*\"position_m\": ..*\"quaternion_wxyz\": ..*\"score\":.*\"reference_index\":.*\"timing_ms\"|--cache^${loc_cli}/cache_a.safetensors^--model^${loc_cli}/mini_a.safetensors^--image^${loc_cli}/query.png^--fov^90^--json"
-    "verified_json|\"confidence\": null, \"ambiguous\": (true|false), \"candidates\": ..*\"verification\": 0\\.[0-9]+.*\"verify\": [0-9]|--cache^${loc_cli}/cache_a.safetensors^--model^${loc_cli}/mini_a.safetensors^--image^${loc_cli}/query.png^--fov^90^--json"
+    "verified_json|\"confidence\": null,.*\"ambiguous\": [a-z]+,.*\"candidates\": ..*\"verification\": 0\\.[0-9]+.*\"confidence\": null.*\"verify\": [0-9]|--cache^${loc_cli}/cache_a.safetensors^--model^${loc_cli}/mini_a.safetensors^--image^${loc_cli}/query.png^--fov^90^--json"
     "scene_refine_viz|wrote .*viz.png|--scene^${loc_cli}/home^--model^${loc_cli}/mini_a.safetensors^--image^${loc_cli}/query.png^--fov^70^--grid^rooms^--refine^2^--top^2^--viz^${loc_cli}/viz.png^--gt^1,1,1.4,30"
     "rerank_json|\"refined_score\":.*\"refined_score\":.*\"timing_ms\"|--scene^${loc_cli}/home^--model^${loc_cli}/mini_a.safetensors^--image^${loc_cli}/query.png^--fov^70^--grid^rooms^--refine^1^--top^2^--refine-candidates^2^--json"
     "rerank_without_refine|--refine-candidates needs --refine K > 0|--cache^${loc_cli}/cache_a.safetensors^--model^${loc_cli}/mini_a.safetensors^--image^${loc_cli}/query.png^--fov^90^--refine-candidates^2"
