@@ -27,6 +27,34 @@ class usage_error : public spvloc::error {
     using spvloc::error::error;
 };
 
+/// A finite number, or usage_error saying that `what` (a flag, or a field of a list line)
+/// expects one.
+[[nodiscard]] inline double parse_number(const std::string& what, const std::string& text) {
+    double value = 0;
+    auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), value);
+    if (ec != std::errc() || end != text.data() + text.size() || !std::isfinite(value))
+        throw usage_error(what + " expects a finite number, got '" + text + "'");
+    return value;
+}
+
+/// Comma-separated finite numbers ("1.0,2,3"), exactly `count` of them, or usage_error naming
+/// `what`.
+[[nodiscard]] inline std::vector<double> parse_numbers(const std::string& what,
+                                                       const std::string& text, std::size_t count) {
+    std::vector<double> out;
+    for (std::size_t start = 0;;) {
+        const auto comma = text.find(',', start);
+        out.push_back(parse_number(what, text.substr(start, comma - start)));
+        if (comma == std::string::npos)
+            break;
+        start = comma + 1;
+    }
+    if (out.size() != count)
+        throw usage_error(what + " expects " + std::to_string(count) +
+                          " comma-separated numbers, got '" + text + "'");
+    return out;
+}
+
 /// Parsed arguments: positionals, `--key value` options and `--flag` switches.
 /// Each subcommand declares which names are flags; everything else after `--` takes a value.
 class Args {
@@ -70,7 +98,7 @@ class Args {
 
     /// A finite number, or throws usage_error naming the option.
     [[nodiscard]] double number(const std::string& name) const {
-        return parse_number(name, str(name));
+        return parse_number("--" + name, str(name));
     }
     [[nodiscard]] double number(const std::string& name, double fallback) const {
         return has(name) ? number(name) : fallback;
@@ -96,19 +124,7 @@ class Args {
 
     /// Comma-separated finite numbers ("1.0,2,3"), exactly `count` of them.
     [[nodiscard]] std::vector<double> numbers(const std::string& name, std::size_t count) const {
-        std::vector<double> out;
-        std::string text = str(name), item;
-        for (std::size_t start = 0;;) {
-            const auto comma = text.find(',', start);
-            out.push_back(parse_number(name, text.substr(start, comma - start)));
-            if (comma == std::string::npos)
-                break;
-            start = comma + 1;
-        }
-        if (out.size() != count)
-            throw usage_error("--" + name + " expects " + std::to_string(count) +
-                              " comma-separated numbers, got '" + text + "'");
-        return out;
+        return parse_numbers("--" + name, str(name), count);
     }
 
     /// Rejects options the subcommand does not know, naming the first one, then a last option
@@ -128,14 +144,6 @@ class Args {
     }
 
   private:
-    static double parse_number(const std::string& name, const std::string& text) {
-        double value = 0;
-        auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), value);
-        if (ec != std::errc() || end != text.data() + text.size() || !std::isfinite(value))
-            throw usage_error("--" + name + " expects a finite number, got '" + text + "'");
-        return value;
-    }
-
     std::vector<std::string> positional_;
     std::map<std::string, std::string> options_;
     std::set<std::string> flags_;

@@ -61,8 +61,8 @@ inline constexpr long max_top = 1000, max_refine = 20;
 
 /// Ranking options shared by localize and eval (names of the flags).
 inline const std::set<std::string> ranking_options{
-    "protocol", "top", "refine", "refine-candidates", "candidate-spacing", "verify",
-    "verify-weight"};
+    "protocol",          "top",    "refine",       "refine-candidates",
+    "candidate-spacing", "verify", "verify-weight"};
 
 /// The LocalizeOptions of the ranking flags over `--protocol recommended` (the default,
 /// localize::recommended_options: top 3 spaced 1 m apart, all 3 verified) or `--protocol

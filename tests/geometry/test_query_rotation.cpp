@@ -56,6 +56,12 @@ TEST_SUITE("geometry") {
                     CHECK(std::remainder(g::yaw_rad(p) - deg_to_rad(yaw), 2 * spvloc::pi) ==
                           doctest::Approx(0.0).epsilon(1e-12));
                     CHECK(g::pitch_rad(p) == doctest::Approx(deg_to_rad(pitch)));
+                    // query_angles inverts it.
+                    const g::YawPitchRoll back = g::query_angles(p);
+                    CHECK(std::remainder(back.yaw_rad - deg_to_rad(yaw), 2 * spvloc::pi) ==
+                          doctest::Approx(0.0).epsilon(1e-12));
+                    CHECK(back.pitch_rad == doctest::Approx(deg_to_rad(pitch)));
+                    CHECK(back.roll_rad == doctest::Approx(deg_to_rad(roll)).epsilon(1e-9));
                 }
     }
 

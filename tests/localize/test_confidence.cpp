@@ -61,9 +61,9 @@ TEST_CASE("calibration: ECE over equal bins and AUROC with ties") {
     // Hit/miss pairs (3 × 2): 0.2 > 0.1; 0.6 vs 0.1 wins, 0.6 vs 0.6 ties (½); 1.0 wins both.
     CHECK(cal.auroc == doctest::Approx((1 + 0 + 1 + 0.5 + 1 + 1) / 6.0));
     // Only hits: AUROC is undefined.
-    CHECK(std::isnan(localize::calibration(std::vector<double>{0.3, 0.4},
-                                           std::vector<std::uint8_t>{1, 1})
-                         .auroc));
+    CHECK(std::isnan(
+        localize::calibration(std::vector<double>{0.3, 0.4}, std::vector<std::uint8_t>{1, 1})
+            .auroc));
     CHECK_THROWS_AS((void)localize::calibration(std::vector<double>{}, std::vector<std::uint8_t>{}),
                     config_error);
 }

@@ -98,16 +98,18 @@ struct FakeLocalizer {
 };
 static_assert(spvloc::localize::EvaluationBackend<FakeLocalizer>);
 
+/// Five queries, FakeLocalizer's cases 0–4, alternating between scenes A and B; A's queries
+/// stand at (1000, 2000, 1500) mm.
+const std::string hand_made_rows = "A/q0,full,90,30,0,0,0,0,1000,2000,1500,../sceneA\n"
+                                   "B/q1,full,60,-45,5,-3,10,10,5000,2000,1600,../sceneB\n"
+                                   "A/q2,empty,90,100,8,0,10,10,1000,2000,1500,../sceneA\n"
+                                   "B/q3,full,120,0,0,0,0,0,5000,2000,1600,../sceneB\n"
+                                   "A/q4,full,90,-170,0,0,0,0,1000,2000,1500,../sceneA\n";
+
 } // namespace
 
 TEST_CASE("evaluation: hand-made estimates give the exact table") {
-    // Rows alternate between scenes A and B; A's queries stand at (1000, 2000, 1500) mm.
-    const std::string rows = "A/q0,full,90,30,0,0,0,0,1000,2000,1500,../sceneA\n"
-                             "B/q1,full,60,-45,5,-3,10,10,5000,2000,1600,../sceneB\n"
-                             "A/q2,empty,90,100,8,0,10,10,1000,2000,1500,../sceneA\n"
-                             "B/q3,full,120,0,0,0,0,0,5000,2000,1600,../sceneB\n"
-                             "A/q4,full,90,-170,0,0,0,0,1000,2000,1500,../sceneA\n";
-    const fs::path dir = make_test_set("hand_made", rows);
+    const fs::path dir = make_test_set("hand_made", hand_made_rows);
     const TestSet set = spvloc::localize::read_test_set(dir);
     REQUIRE(set.queries.size() == 5);
     CHECK(set.roll_axis == spvloc::geometry::RollAxis::corrected);
@@ -245,8 +247,8 @@ struct ConfidentLocalizer : FakeLocalizer {
     spvloc::localize::RankedEstimates localize(const spvloc::io::Image& image, double fov_rad) {
         spvloc::localize::RankedEstimates r{FakeLocalizer::localize(image, fov_rad)};
         for (std::size_t k = 0; k < r.poses.size(); ++k)
-            r.signals.push_back({0.5 - 0.1 * double(k), std::numeric_limits<double>::quiet_NaN(),
-                                 0.8});
+            r.signals.push_back(
+                {0.5 - 0.1 * double(k), std::numeric_limits<double>::quiet_NaN(), 0.8});
         r.confidence = image.pixels.at(0) < 3 ? 0.9 : 0.2;
         r.features = {1.0, 0.25, 0.5};
         return r;
@@ -255,12 +257,7 @@ struct ConfidentLocalizer : FakeLocalizer {
 static_assert(spvloc::localize::EvaluationBackend<ConfidentLocalizer>);
 
 TEST_CASE("evaluation: records keep the signals; confidences are scored for calibration") {
-    const std::string rows = "A/q0,full,90,30,0,0,0,0,1000,2000,1500,../sceneA\n"
-                             "B/q1,full,60,-45,5,-3,10,10,5000,2000,1600,../sceneB\n"
-                             "A/q2,empty,90,100,8,0,10,10,1000,2000,1500,../sceneA\n"
-                             "B/q3,full,120,0,0,0,0,0,5000,2000,1600,../sceneB\n"
-                             "A/q4,full,90,-170,0,0,0,0,1000,2000,1500,../sceneA\n";
-    const fs::path dir = make_test_set("confident", rows);
+    const fs::path dir = make_test_set("confident", hand_made_rows);
     const TestSet set = spvloc::localize::read_test_set(dir);
     ConfidentLocalizer fake;
     fake.set = &set;

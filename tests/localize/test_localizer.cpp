@@ -268,8 +268,8 @@ TEST_CASE("verification: render-and-compare agreement, re-ranking, confidence an
     testing::SyntheticWeights w = mini_weights();
     testing::set_constant_pose_head(w, dt, geometry::network_rotation_target(truth_rotation));
     nn::SpvlocNetwork<Mini> net(w, 8);
-    const auto refs = localize::prepare(home.scene, home.renderer, net, localize::reference_grid,
-                                        "verify-test");
+    const auto refs =
+        localize::prepare(home.scene, home.renderer, net, localize::reference_grid, "verify-test");
     localize::Localizer<Mini> loc(w, refs, &home.renderer);
     const auto img = photo(home, refs.positions_m.front(), 120);
     localize::LocalizeOptions opt;
@@ -354,9 +354,8 @@ TEST_CASE("verification: render-and-compare agreement, re-ranking, confidence an
     localize::Localizer<Mini> calibrated(w, refs, &home.renderer);
     const auto rc = calibrated.localize(img, pi / 2, opt);
     const auto& f = rc.confidence_features;
-    CHECK(rc.confidence ==
-          doctest::Approx(1.0 / (1.0 + std::exp(-(1.5 * f.best + 3.0 * f.margin2 -
-                                                   0.5 * f.margin3 - 1.0)))));
+    CHECK(rc.confidence == doctest::Approx(1.0 / (1.0 + std::exp(-(1.5 * f.best + 3.0 * f.margin2 -
+                                                                   0.5 * f.margin3 - 1.0)))));
     CHECK(rc.confidence == rc.candidates[std::size_t(rc.chosen)].confidence);
     for (const auto& c : rc.candidates)
         CHECK(c.confidence == doctest::Approx(m(c.confidence_features)));
@@ -492,6 +491,10 @@ TEST_CASE("CLI fixtures: weights, a home, a home without floors and query photos
                     photo(home, at + Eigen::Vector3d(0.2, 0, 0), 90));
     std::ofstream(dir / "empty.png").close();
     std::ofstream(dir / "batch.txt") << "query.png\nempty.png\nqueries/a.png\n"; // one bad
+    // A list with a FoV and a ground truth per photo (tab-separated fields), and a bad field.
+    std::ofstream(dir / "fields.txt") << "query.png\tfov=90\tgt=1,1,1.4,30\n"
+                                      << "# a comment\nqueries/a.png\tfov=75\n";
+    std::ofstream(dir / "bad_field.txt") << "query.png\tfocal=24\n";
     scene::SceneBuilder b;
     const int w = b.add_wall({0, 0}, {3, 0}, 2.5);
     const int c =

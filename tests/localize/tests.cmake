@@ -13,6 +13,11 @@ if(SPVLOC_BUILD_TOOLS)
   set(loc_cases
     "json_from_cache|\"candidates\": ..*\"position_m\": ..*\"quaternion_wxyz\": ..*\"score\":.*\"reference_index\":.*\"timing_ms\"|--cache^${loc_cli}/cache_a.safetensors^--model^${loc_cli}/mini_a.safetensors^--image^${loc_cli}/query.png^--fov^90^--json"
     "verified_json|\"confidence\": null,.*\"ambiguous\": [a-z]+,.*\"candidates\": ..*\"verification\": 0\\.[0-9]+.*\"confidence\": null.*\"verify\": [0-9]|--cache^${loc_cli}/cache_a.safetensors^--model^${loc_cli}/mini_a.safetensors^--image^${loc_cli}/query.png^--fov^90^--json"
+    "list_fields|\"image\":\".*query.png\".*\"yaw_deg\":.*\"roll_deg\":.*\"room\":[n{].*\"error\":{\"translation_m\".*\n.*\"image\":\".*a.png\"|--scene^${loc_cli}/home^--model^${loc_cli}/mini_a.safetensors^--list^${loc_cli}/fields.txt^--json"
+    "list_bad_field|line 1: unknown field 'focal=24'|--scene^${loc_cli}/home^--model^${loc_cli}/mini_a.safetensors^--list^${loc_cli}/bad_field.txt"
+    "list_without_fov|missing required option --fov .or a fov= field on every --list line. '.*query.png' has none|--cache^${loc_cli}/cache_a.safetensors^--model^${loc_cli}/mini_a.safetensors^--list^${loc_cli}/batch.txt"
+    "cache_with_grid|--grid-step sets how references are prepared. a --cache holds references|--cache^${loc_cli}/cache_a.safetensors^--model^${loc_cli}/mini_a.safetensors^--image^${loc_cli}/query.png^--fov^90^--grid-step^2"
+    "batch_viz_folder|wrote .*batch_viz/a.png.*wrote .*batch_viz/b.png|--cache^${loc_cli}/cache_a.safetensors^--model^${loc_cli}/mini_a.safetensors^--images^${loc_cli}/queries^--fov^60^--viz^${loc_cli}/batch_viz"
     "scene_refine_viz|wrote .*viz.png|--scene^${loc_cli}/home^--model^${loc_cli}/mini_a.safetensors^--image^${loc_cli}/query.png^--fov^70^--grid^rooms^--refine^2^--top^2^--viz^${loc_cli}/viz.png^--gt^1,1,1.4,30"
     "rerank_json|\"refined_score\":.*\"refined_score\":.*\"timing_ms\"|--scene^${loc_cli}/home^--model^${loc_cli}/mini_a.safetensors^--image^${loc_cli}/query.png^--fov^70^--grid^rooms^--refine^1^--top^2^--refine-candidates^2^--json"
     "rerank_without_refine|--refine-candidates needs --refine K > 0|--cache^${loc_cli}/cache_a.safetensors^--model^${loc_cli}/mini_a.safetensors^--image^${loc_cli}/query.png^--fov^90^--refine-candidates^2"

@@ -124,7 +124,7 @@ void fit_confidence(const loc::EvaluationReport& report, const spvloc::io::SafeT
 }
 
 int run(const Args& args) {
-    std::set<std::string> allowed{"testset", "model",           "json",        "threads",
+    std::set<std::string> allowed{"testset", "model",          "json",        "threads",
                                   "limit",   "fit-confidence", "reliability", "help"};
     allowed.insert(spvloc::cli::grid_options.begin(), spvloc::cli::grid_options.end());
     allowed.insert(spvloc::cli::ranking_options.begin(), spvloc::cli::ranking_options.end());

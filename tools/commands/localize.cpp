@@ -2,12 +2,13 @@
 /// @file `spvloc localize`: 6-DoF pose of one photo (or of every photo of a folder or list file)
 /// in a scene, from the scene itself (references prepared on the fly) or from a reference cache.
 #include <algorithm>
-#include <cmath>
 #include <cctype>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -30,15 +31,38 @@ using spvloc::cli::usage_error;
 namespace fs = std::filesystem;
 namespace loc = spvloc::localize;
 
+/// One photo to localize, with the FoV and ground truth its --list line gives (if any).
+struct QueryImage {
+    std::string path;
+    std::optional<double> fov_deg;
+    std::optional<spvloc::geometry::Pose> gt;
+};
+
+/// A full horizontal FoV in degrees that the pinhole model can take, or usage_error naming
+/// where it came from.
+double checked_fov(double fov_deg, const std::string& where) {
+    if (!(fov_deg > 0.0 && fov_deg < 180.0))
+        throw usage_error(where + " " + std::to_string(fov_deg) +
+                          " must lie in (0, 180) degrees (full horizontal FoV)");
+    return fov_deg;
+}
+
+/// The pose of "X,Y,Z,YAW_DEG" (metres, degrees; level camera), or usage_error naming `where`.
+spvloc::geometry::Pose ground_truth(const std::string& text, const std::string& where) {
+    const auto v = spvloc::cli::parse_numbers(where, text, 4);
+    return spvloc::geometry::query_pose({v[0], v[1], v[2]}, {spvloc::deg_to_rad(v[3]), 0, 0});
+}
+
 /// The photos to localize: --image, every PNG/JPG of --images DIR (sorted), or the lines of
-/// --list FILE (relative paths resolve against the list's folder).
-std::vector<std::string> query_images(const Args& args) {
+/// --list FILE: a path (relative paths resolve against the list's folder), then optionally
+/// tab-separated `fov=DEG` and `gt=X,Y,Z,YAW_DEG` for that photo; `#` starts a comment line.
+std::vector<QueryImage> query_images(const Args& args) {
     const int given = int(args.has("image")) + int(args.has("images")) + int(args.has("list"));
     if (given != 1)
         throw usage_error("give exactly one of --image IMG, --images DIR or --list FILE");
     if (args.has("image"))
-        return {args.str("image")};
-    std::vector<std::string> out;
+        return {{args.str("image"), {}, {}}};
+    std::vector<QueryImage> out;
     if (args.has("images")) {
         const fs::path dir = args.str("images");
         if (!fs::is_directory(dir))
@@ -47,9 +71,10 @@ std::vector<std::string> query_images(const Args& args) {
             std::string ext = e.path().extension().string();
             std::transform(ext.begin(), ext.end(), ext.begin(), ::tolower);
             if (e.is_regular_file() && (ext == ".png" || ext == ".jpg" || ext == ".jpeg"))
-                out.push_back(e.path().string());
+                out.push_back({e.path().string(), {}, {}});
         }
-        std::sort(out.begin(), out.end());
+        std::sort(out.begin(), out.end(),
+                  [](const QueryImage& a, const QueryImage& b) { return a.path < b.path; });
         if (out.empty())
             throw spvloc::io_error("--images: no .png/.jpg files in '" + dir.string() + "'");
         return out;
@@ -58,41 +83,98 @@ std::vector<std::string> query_images(const Args& args) {
     std::ifstream f(list);
     if (!f)
         throw spvloc::io_error("--list: cannot read '" + list.string() + "'");
+    int number = 0;
     for (std::string line; std::getline(f, line);) {
+        ++number;
         line.erase(line.find_last_not_of(" \t\r") + 1);
         if (line.empty() || line[0] == '#')
             continue;
-        const fs::path p = line;
-        out.push_back(p.is_absolute() ? p.string() : (list.parent_path() / p).string());
+        std::vector<std::string> fields;
+        for (std::size_t start = 0;;) {
+            const auto tab = line.find('\t', start);
+            fields.push_back(line.substr(start, tab - start));
+            if (tab == std::string::npos)
+                break;
+            start = tab + 1;
+        }
+        const fs::path p = fields[0];
+        QueryImage q{p.is_absolute() ? p.string() : (list.parent_path() / p).string(), {}, {}};
+        const std::string where = "--list " + list.string() + " line " + std::to_string(number);
+        for (std::size_t k = 1; k < fields.size(); ++k) {
+            const std::string& field = fields[k];
+            if (field.rfind("fov=", 0) == 0)
+                q.fov_deg = checked_fov(spvloc::cli::parse_number(where + " fov=", field.substr(4)),
+                                        where + " fov=");
+            else if (field.rfind("gt=", 0) == 0)
+                q.gt = ground_truth(field.substr(3), where + " gt=");
+            else if (!field.empty())
+                throw usage_error(where + ": unknown field '" + field +
+                                  "' (expected fov=DEG or gt=X,Y,Z,YAW_DEG, tab-separated)");
+        }
+        out.push_back(std::move(q));
     }
     if (out.empty())
         throw spvloc::io_error("--list: '" + list.string() + "' names no image");
     return out;
 }
 
-nlohmann::ordered_json result_json(const loc::LocalizeResult& r, double prepare_ms) {
+/// The picture of photo `i` of a batch in folder `dir`: its file stem, numbered when two
+/// photos share one.
+fs::path batch_picture(const fs::path& dir, const std::vector<QueryImage>& images, std::size_t i) {
+    const std::string stem = fs::path(images[i].path).stem().string();
+    const bool shared = std::count_if(images.begin(), images.end(), [&](const QueryImage& q) {
+                            return fs::path(q.path).stem().string() == stem;
+                        }) > 1;
+    return dir / (shared ? stem + "-" + std::to_string(i + 1) + ".png" : stem + ".png");
+}
+
+/// The --json object of one result: confidence, ambiguity, the candidates (final estimate
+/// first) with their poses, angles, scores and rooms (null without the scene), the error
+/// against `gt` when given, and the timing.
+nlohmann::ordered_json result_json(const loc::LocalizeResult& r, double prepare_ms,
+                                   const spvloc::scene::Scene* scene,
+                                   const std::optional<spvloc::geometry::Pose>& gt) {
+    const auto number = [](double v) {
+        return std::isfinite(v) ? nlohmann::ordered_json(v) : nlohmann::ordered_json(nullptr);
+    };
     nlohmann::ordered_json j;
-    j["confidence"] = std::isfinite(r.confidence) ? nlohmann::ordered_json(r.confidence)
-                                                   : nlohmann::ordered_json(nullptr);
+    j["confidence"] = number(r.confidence);
     j["ambiguous"] = r.ambiguous;
     j["candidates"] = nlohmann::ordered_json::array();
     // The final estimate first, then the other candidates in score order, each with its
     // refined pose (and that refinement's score) when it was refined.
     for (std::size_t i : r.ranking()) {
         const auto& c = r.candidates[i];
-        const Eigen::Vector3d p = c.final_pose().position_m();
-        const Eigen::Quaterniond q = c.final_pose().quaternion();
+        const auto& pose = c.final_pose();
+        const Eigen::Vector3d p = pose.position_m();
+        const Eigen::Quaterniond q = pose.quaternion();
+        const auto ypr = spvloc::geometry::query_angles(pose);
         nlohmann::ordered_json cj{{"position_m", {p.x(), p.y(), p.z()}},
                                   {"quaternion_wxyz", {q.w(), q.x(), q.y(), q.z()}},
+                                  {"yaw_deg", spvloc::rad_to_deg(ypr.yaw_rad)},
+                                  {"pitch_deg", spvloc::rad_to_deg(ypr.pitch_rad)},
+                                  {"roll_deg", spvloc::rad_to_deg(ypr.roll_rad)},
                                   {"score", c.score},
                                   {"reference_index", c.reference_index}};
         if (!c.refinement.empty())
             cj["refined_score"] = c.refinement.back().score;
         if (c.verification >= 0.0f)
             cj["verification"] = c.verification;
-        cj["confidence"] = std::isfinite(c.confidence) ? nlohmann::ordered_json(c.confidence)
-                                                       : nlohmann::ordered_json(nullptr);
+        cj["confidence"] = number(c.confidence);
+        const int room = scene ? spvloc::scene::room_at(*scene, p.x(), p.y()) : -1;
+        cj["room"] = room < 0
+                         ? nlohmann::ordered_json(nullptr)
+                         : nlohmann::ordered_json{{"index", room},
+                                                  {"id", scene->rooms[std::size_t(room)].id},
+                                                  {"type", scene->rooms[std::size_t(room)].type}};
         j["candidates"].push_back(cj);
+    }
+    if (gt) {
+        const auto e = spvloc::geometry::pose_error(r.pose, *gt);
+        j["error"] = {{"translation_m", e.translation_m},
+                      {"translation_2d_m", e.translation_2d_m},
+                      {"rotation_deg", e.rotation_deg},
+                      {"yaw_deg", e.yaw_deg}};
     }
     const auto& t = r.timing;
     nlohmann::ordered_json tj;
@@ -149,32 +231,53 @@ int run(const Args& args) {
         throw usage_error("unexpected argument '" + args.positional()[0] + "'");
     if (args.has("scene") == args.has("cache"))
         throw usage_error("give exactly one of --scene SCENE or --cache CACHE");
-    const double fov_deg = args.number("fov");
-    if (!(fov_deg > 0.0 && fov_deg < 180.0))
-        throw usage_error("--fov " + std::to_string(fov_deg) +
-                          " must lie in (0, 180) degrees (full horizontal FoV)");
+    if (args.has("cache"))
+        for (const std::string& flag : spvloc::cli::grid_options)
+            if (args.has(flag))
+                throw usage_error("--" + flag +
+                                  " sets how references are prepared; a --cache holds references "
+                                  "prepared with its own grid (spvloc prepare)");
+    const std::optional<double> fov_deg =
+        args.has("fov") ? std::optional(checked_fov(args.number("fov"), "--fov")) : std::nullopt;
     loc::LocalizeOptions options = spvloc::cli::ranking_from_args(args);
     const bool json = args.flag("json");
     const std::string viz = args.str("viz", "");
     options.viewport_mask = !viz.empty();
     spvloc::cli::apply_threads(args);
     std::optional<spvloc::geometry::Pose> gt;
-    if (args.has("gt")) {
-        const auto v = args.numbers("gt", 4);
-        gt = spvloc::geometry::query_pose({v[0], v[1], v[2]}, {spvloc::deg_to_rad(v[3]), 0, 0});
+    if (args.has("gt"))
+        gt = ground_truth(args.str("gt"), "--gt");
+    const std::vector<QueryImage> images = query_images(args);
+    for (const QueryImage& q : images)
+        if (!fov_deg && !q.fov_deg)
+            throw usage_error("missing required option --fov (or a fov= field on every --list "
+                              "line; '" +
+                              q.path + "' has none)");
+    // One photo: --viz is the picture's file; a batch: a folder with one picture per photo.
+    const bool batch = images.size() > 1;
+    if (batch && !viz.empty()) {
+        if (fs::exists(viz) && !fs::is_directory(viz))
+            throw usage_error("--viz " + viz +
+                              ": with several photos it is a folder for one "
+                              "picture each, but it is a file");
+        fs::create_directories(viz);
     }
-    const std::vector<std::string> images = query_images(args);
-    if (images.size() > 1 && !viz.empty())
-        throw usage_error("--viz draws one result; use it with --image");
     if (!viz.empty()) {
-        std::vector<std::filesystem::path> inputs(images.begin(), images.end());
+        std::vector<std::filesystem::path> inputs;
+        for (const QueryImage& q : images)
+            inputs.emplace_back(q.path);
         inputs.emplace_back(args.str("model"));
         if (args.has("cache"))
             inputs.emplace_back(args.str("cache"));
         else
             for (const auto& f : spvloc::cli::scene_inputs(args.str("scene")))
                 inputs.push_back(f);
-        spvloc::cli::refuse_overwriting(viz, "viz", inputs);
+        if (batch)
+            for (std::size_t i = 0; i < images.size(); ++i)
+                spvloc::cli::refuse_overwriting(batch_picture(viz, images, i).string(), "viz",
+                                                inputs);
+        else
+            spvloc::cli::refuse_overwriting(viz, "viz", inputs);
     }
 
     const spvloc::io::SafeTensors weights(args.str("model"));
@@ -192,15 +295,16 @@ int run(const Args& args) {
         scene_path = args.str("scene");
     }
     // The scene is needed to prepare references, to refine, to verify and to draw the picture.
-    const bool need_scene = !cached || options.refine_iterations > 0 ||
-                            options.verify_candidates > 0 || !viz.empty();
+    const bool need_scene =
+        !cached || options.refine_iterations > 0 || options.verify_candidates > 0 || !viz.empty();
     std::unique_ptr<spvloc::scene::Scene> scene;
     std::unique_ptr<spvloc::render::SceneRenderer> renderer;
     if (need_scene) {
         if (scene_path.empty() || !fs::exists(scene_path))
-            throw spvloc::config_error("the cache's scene '" + scene_path +
-                                       "' is not available (needed for --refine, --verify (on by default; --verify 0 "
-                                       "goes without) and --viz)");
+            throw spvloc::config_error(
+                "the cache's scene '" + scene_path +
+                "' is not available (needed for --refine, --verify (on by default; --verify 0 "
+                "goes without) and --viz)");
         scene = std::make_unique<spvloc::scene::Scene>(spvloc::scene::read_scene(scene_path));
         if (cached) {
             const std::string what = "reference cache '" + args.str("cache") + "'";
@@ -228,25 +332,29 @@ int run(const Args& args) {
         loc::Localizer<Config> localizer(weights, refs, renderer.get());
         // Reads, localizes and reports photo i.
         const auto localize_one = [&](std::size_t i) {
-            const spvloc::io::Image img = spvloc::io::read_image_rgb(images[i]);
+            const QueryImage& q = images[i];
+            const spvloc::io::Image img = spvloc::io::read_image_rgb(q.path);
             const auto camera = spvloc::geometry::PinholeCamera::from_fov(
-                spvloc::deg_to_rad(fov_deg), img.width, img.height);
+                spvloc::deg_to_rad(q.fov_deg.value_or(fov_deg.value_or(0.0))), img.width,
+                img.height);
+            const auto truth = q.gt ? q.gt : gt;
             const auto res = localizer.localize(img, camera, options);
             if (json) {
-                auto j = result_json(res, i == 0 ? prepare_ms : 0.0);
-                if (images.size() > 1) {
-                    nlohmann::ordered_json line{{"image", images[i]}};
+                auto j = result_json(res, i == 0 ? prepare_ms : 0.0, scene.get(), truth);
+                if (batch) {
+                    nlohmann::ordered_json line{{"image", q.path}};
                     line.update(j);
                     j = line;
                 }
-                std::printf("%s\n", j.dump(images.size() > 1 ? -1 : 2).c_str());
+                std::printf("%s\n", j.dump(batch ? -1 : 2).c_str());
             } else {
-                print_text(images[i], res, refs, gt);
+                print_text(q.path, res, refs, truth);
             }
             if (!viz.empty()) {
+                const std::string out = batch ? batch_picture(viz, images, i).string() : viz;
                 spvloc::io::write_image(
-                    viz, loc::result_picture({img, camera, res, refs, *renderer, gt}));
-                std::fprintf(stderr, "localize: wrote %s\n", viz.c_str());
+                    out, loc::result_picture({img, camera, res, refs, *renderer, truth}));
+                std::fprintf(stderr, "localize: wrote %s\n", out.c_str());
             }
         };
         if (images.size() == 1) {
@@ -257,17 +365,18 @@ int run(const Args& args) {
         // line with "error") and the batch goes on; the exit status says that one failed.
         std::size_t failed = 0;
         for (std::size_t i = 0; i < images.size(); ++i) {
-            std::fprintf(stderr, "localize: %zu/%zu %s\n", i + 1, images.size(), images[i].c_str());
+            std::fprintf(stderr, "localize: %zu/%zu %s\n", i + 1, images.size(),
+                         images[i].path.c_str());
             try {
                 localize_one(i);
             } catch (const spvloc::error& e) {
                 ++failed;
                 std::fprintf(stderr, "localize: error: %s\n", e.what());
                 if (json)
-                    std::printf("%s\n",
-                                nlohmann::ordered_json{{"image", images[i]}, {"error", e.what()}}
-                                    .dump()
-                                    .c_str());
+                    std::printf("%s\n", nlohmann::ordered_json{{"image", images[i].path},
+                                                               {"error", e.what()}}
+                                            .dump()
+                                            .c_str());
             }
         }
         if (failed > 0) {
@@ -281,8 +390,9 @@ int run(const Args& args) {
 const spvloc::cli::Registrar registrar{
     "localize",
     {"localize (--scene SCENE | --cache CACHE) --model M (--image IMG | --images DIR | --list "
-     "FILE) --fov DEG [--protocol recommended|paper --top N --refine K --refine-candidates M "
-     "--candidate-spacing D --verify M --verify-weight W --json --viz F.png --gt X,Y,Z,YAW_DEG --threads N --grid global|rooms --grid-step M --height M]",
+     "FILE) [--fov DEG] [--protocol recommended|paper --top N --refine K --refine-candidates M "
+     "--candidate-spacing D --verify M --verify-weight W --json --viz F.png|DIR --gt X,Y,Z,YAW_DEG "
+     "--threads N --grid global|rooms --grid-step M --height M]",
      "6-DoF pose of a photo in a scene (JSON with --json; one result per image)",
      {"json", "help"},
      run}};

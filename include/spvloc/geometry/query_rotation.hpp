@@ -10,6 +10,8 @@
 /// Yaw 0 looks along +y, positive yaw turns towards +x, positive pitch looks up.
 #pragma once
 
+#include <cmath>
+
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
@@ -56,6 +58,20 @@ struct YawPitchRoll {
 [[nodiscard]] inline Pose query_pose(const Eigen::Vector3d& position_m, const YawPitchRoll& ypr,
                                      RollAxis roll_axis = RollAxis::corrected) {
     return {query_rotation(ypr, roll_axis), position_m};
+}
+
+/// The yaw, pitch and roll of a world_from_camera pose in the corrected convention: the inverse
+/// of query_rotation(…, RollAxis::corrected) for |pitch| < 90° (yaw_rad, pitch_rad, and the
+/// turn of the right axis about the forward axis away from the horizontal, positive downwards).
+[[nodiscard]] inline YawPitchRoll query_angles(const Pose& pose) {
+    const Eigen::Vector3d f = pose.forward(), right = pose.right();
+    Eigen::Vector3d level_right = f.cross(Eigen::Vector3d::UnitZ());
+    if (level_right.norm() < 1e-12) // straight up or down: the roll is part of the yaw
+        level_right = right;
+    level_right.normalize();
+    const Eigen::Vector3d level_up = level_right.cross(f);
+    return {yaw_rad(pose), pitch_rad(pose),
+            std::atan2(-right.dot(level_up), right.dot(level_right))};
 }
 
 } // namespace spvloc::geometry

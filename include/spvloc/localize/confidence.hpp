@@ -52,8 +52,8 @@ struct ConfidenceModel {
 
     /// The probability, in (0, 1).
     [[nodiscard]] double operator()(const ConfidenceFeatures& f) const noexcept {
-        const double z = weights[0] * f.best + weights[1] * f.margin2 + weights[2] * f.margin3 +
-                         weights[3];
+        const double z =
+            weights[0] * f.best + weights[1] * f.margin2 + weights[2] * f.margin3 + weights[3];
         return 1.0 / (1.0 + std::exp(-z));
     }
 
@@ -147,9 +147,9 @@ struct Calibration {
                                              std::span<const std::uint8_t> hit,
                                              int bin_count = 10) {
     if (confidence.size() != hit.size() || confidence.empty() || bin_count < 1)
-        throw config_error("calibration: " + std::to_string(confidence.size()) +
-                           " confidences, " + std::to_string(hit.size()) + " outcomes, " +
-                           std::to_string(bin_count) + " bins");
+        throw config_error("calibration: " + std::to_string(confidence.size()) + " confidences, " +
+                           std::to_string(hit.size()) + " outcomes, " + std::to_string(bin_count) +
+                           " bins");
     const std::size_t n = confidence.size();
     Calibration c;
     c.bins.resize(std::size_t(bin_count));

@@ -61,8 +61,9 @@ struct RankedEstimates {
 /// (grid, reference panoramas, features) and returns its reference positions (world metres,
 /// the chance level draws from them); `localize(image, fov_rad)` returns the ranked
 /// world_from_camera estimates (best first, OpenCV axes, metres) of one query in the current
-/// scene, given its full horizontal FoV in radians, as poses or RankedEstimates; `room_at(x_m, y_m)` is the index of the
-/// current scene's room whose floor holds that point, or -1 (scene::room_at).
+/// scene, given its full horizontal FoV in radians, as poses or RankedEstimates; `room_at(x_m,
+/// y_m)` is the index of the current scene's room whose floor holds that point, or -1
+/// (scene::room_at).
 template <class B>
 concept EvaluationBackend = requires(B& backend, const std::filesystem::path& scene,
                                      const io::Image& image, double fov_rad, double x_m,

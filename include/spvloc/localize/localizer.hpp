@@ -81,9 +81,8 @@ struct LocalizeOptions {
 /// valid for the options it was fitted with only.
 [[nodiscard]] inline std::string pipeline_key(const LocalizeOptions& o) {
     char buf[160];
-    std::snprintf(buf, sizeof buf,
-                  "top %d, refine %d of %d, spacing %.3g m, verify %d weight %.3g", o.top_n,
-                  o.refine_iterations, o.refine_candidates, o.candidate_spacing_m,
+    std::snprintf(buf, sizeof buf, "top %d, refine %d of %d, spacing %.3g m, verify %d weight %.3g",
+                  o.top_n, o.refine_iterations, o.refine_candidates, o.candidate_spacing_m,
                   o.verify_candidates, o.verify_weight);
     return buf;
 }
@@ -138,7 +137,7 @@ struct LocalizeResult {
     std::array<float, 4> box_px{};
     /// Viewport mask of the top-1 panorama (128×256, 0/1), empty unless requested.
     std::vector<std::uint8_t> mask;
-    double fov_rad = 0.0; ///< horizontal FoV the network was conditioned on
+    double fov_rad = 0.0;                   ///< horizontal FoV the network was conditioned on
     ConfidenceFeatures confidence_features; ///< of the final estimate
     /// Probability that the final estimate lies within 1 m of the truth, from the weights'
     /// ConfidenceModel (the chosen candidate's); NaN when the weights have none or it was
@@ -560,7 +559,7 @@ template <nn::NetworkConfig Config> class Localizer {
     nn::QueryFeatures query_;
     nn::PoseOutputs pose_out_;
     tensor::Tensor<float> selected_, r_star_, r_star_up_, pano_, embedding_, layout_;
-    std::vector<std::uint8_t> decoded_; ///< the query's decoded classes (verify)
+    std::vector<std::uint8_t> decoded_;         ///< the query's decoded classes (verify)
     std::optional<ConfidenceModel> confidence_; ///< from the weights' metadata
 };
 
