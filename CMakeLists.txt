@@ -50,14 +50,15 @@ if(SPVLOC_USE_OPENMP)
   target_link_libraries(spvloc INTERFACE OpenMP::OpenMP_CXX)
 endif()
 
-# Image decoding/encoding through Debian's compiled stb.
+# Image decoding/encoding through Debian's compiled stb, EXIF through libexif (io/exif.hpp).
 if(SPVLOC_WITH_STB)
   find_package(PkgConfig REQUIRED)
   pkg_check_modules(stb REQUIRED IMPORTED_TARGET stb)
+  pkg_check_modules(libexif REQUIRED IMPORTED_TARGET libexif)
   add_library(spvloc_image_io INTERFACE)
   add_library(spvloc::image_io ALIAS spvloc_image_io)
   set_target_properties(spvloc_image_io PROPERTIES EXPORT_NAME image_io)
-  target_link_libraries(spvloc_image_io INTERFACE spvloc PkgConfig::stb)
+  target_link_libraries(spvloc_image_io INTERFACE spvloc PkgConfig::stb PkgConfig::libexif)
 endif()
 
 # Opt-in: tune for this CPU (never part of the library interface).

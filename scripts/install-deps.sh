@@ -2,7 +2,7 @@
 # Installs the Debian packages spvloc needs (idempotent, quiet). Runs as root or with sudo.
 set -euo pipefail
 packages=(cmake g++ make pkg-config git clang-format libeigen3-dev libxtensor-dev doctest-dev libstb-dev
-  nlohmann-json3-dev libgeos-dev libbenchmark-dev libomp-dev pybind11-dev python3-dev python3-numpy
+  nlohmann-json3-dev libgeos-dev libexif-dev libbenchmark-dev libomp-dev pybind11-dev python3-dev python3-numpy
   python3-torch python3-torchvision python3-pytest python3-yaml clang libclang-rt-14-dev)
 if [[ "${SPVLOC_WITH_EMBREE:-0}" == 1 ]]; then packages+=(libembree-dev); fi
 missing=()

@@ -17,6 +17,7 @@
 #include <spvloc/scene/s3d.hpp>
 #include <spvloc/scene/synth.hpp>
 
+#include "io/exif_jpeg.hpp"
 #include "localize/synthetic_weights.hpp"
 
 using namespace spvloc;
@@ -495,6 +496,8 @@ TEST_CASE("CLI fixtures: weights, a home, a home without floors and query photos
     std::ofstream(dir / "fields.txt") << "query.png\tfov=90\tgt=1,1,1.4,30\n"
                                       << "# a comment\nqueries/a.png\tfov=75\n";
     std::ofstream(dir / "bad_field.txt") << "query.png\tfocal=24\n";
+    // A phone-like JPEG whose FoV comes from its EXIF (26 mm equivalent).
+    testing::write_jpeg_with_exif(dir / "exif.jpg", photo(home, at, 128), {.focal_35mm = 26});
     scene::SceneBuilder b;
     const int w = b.add_wall({0, 0}, {3, 0}, 2.5);
     const int c =

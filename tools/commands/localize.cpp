@@ -10,6 +10,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -17,6 +18,7 @@
 #include <spvloc/core/parallel.hpp>
 #include <spvloc/geometry/metrics.hpp>
 #include <spvloc/geometry/query_rotation.hpp>
+#include <spvloc/io/exif.hpp>
 #include <spvloc/io/image.hpp>
 #include <spvloc/localize.hpp>
 #include <spvloc/scene/s3d.hpp>
@@ -116,6 +118,25 @@ std::vector<QueryImage> query_images(const Args& args) {
     if (out.empty())
         throw spvloc::io_error("--list: '" + list.string() + "' names no image");
     return out;
+}
+
+/// The FoV of a photo and where it came from: its --list field, --fov, or the EXIF focal
+/// length (io::exif_horizontal_fov, said on stderr); config_error naming the photo without any.
+std::pair<double, std::string> photo_fov(const QueryImage& q, const std::optional<double>& fov_deg,
+                                         const spvloc::io::Image& img) {
+    if (q.fov_deg)
+        return {*q.fov_deg, "--list fov="};
+    if (fov_deg)
+        return {*fov_deg, "--fov"};
+    const auto exif = spvloc::io::exif_horizontal_fov(q.path, img.width, img.height);
+    if (!exif)
+        throw spvloc::config_error(
+            q.path + ": no FoV: give --fov DEG (or fov= on its --list line); the photo has no "
+                     "EXIF FocalLengthIn35mmFilm, nor FocalLength with FocalPlaneXResolution");
+    checked_fov(exif->hfov_deg, q.path + ": " + exif->source + " gives a FoV of");
+    std::fprintf(stderr, "localize: %s: FoV %.1f deg from %s\n", q.path.c_str(), exif->hfov_deg,
+                 exif->source.c_str());
+    return {exif->hfov_deg, exif->source};
 }
 
 /// The picture of photo `i` of a batch in folder `dir`: its file stem, numbered when two
@@ -248,11 +269,6 @@ int run(const Args& args) {
     if (args.has("gt"))
         gt = ground_truth(args.str("gt"), "--gt");
     const std::vector<QueryImage> images = query_images(args);
-    for (const QueryImage& q : images)
-        if (!fov_deg && !q.fov_deg)
-            throw usage_error("missing required option --fov (or a fov= field on every --list "
-                              "line; '" +
-                              q.path + "' has none)");
     // One photo: --viz is the picture's file; a batch: a folder with one picture per photo.
     const bool batch = images.size() > 1;
     if (batch && !viz.empty()) {
@@ -334,13 +350,14 @@ int run(const Args& args) {
         const auto localize_one = [&](std::size_t i) {
             const QueryImage& q = images[i];
             const spvloc::io::Image img = spvloc::io::read_image_rgb(q.path);
-            const auto camera = spvloc::geometry::PinholeCamera::from_fov(
-                spvloc::deg_to_rad(q.fov_deg.value_or(fov_deg.value_or(0.0))), img.width,
-                img.height);
+            const auto [fov, fov_source] = photo_fov(q, fov_deg, img);
+            const auto camera = spvloc::geometry::PinholeCamera::from_fov(spvloc::deg_to_rad(fov),
+                                                                          img.width, img.height);
             const auto truth = q.gt ? q.gt : gt;
             const auto res = localizer.localize(img, camera, options);
             if (json) {
-                auto j = result_json(res, i == 0 ? prepare_ms : 0.0, scene.get(), truth);
+                nlohmann::ordered_json j{{"fov_deg", fov}, {"fov_source", fov_source}};
+                j.update(result_json(res, i == 0 ? prepare_ms : 0.0, scene.get(), truth));
                 if (batch) {
                     nlohmann::ordered_json line{{"image", q.path}};
                     line.update(j);
