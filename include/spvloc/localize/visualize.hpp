@@ -1,9 +1,10 @@
 // SPDX-License-Identifier: Apache-2.0
 /// @file One picture of a localization result: the query photo; the model's semantics rendered
 /// at the estimated pose blended over it; the chosen reference panorama with the predicted
-/// viewport box (drawn twice when it crosses the seam) and mask; and a floor plan with rooms,
-/// doors, windows, every reference position coloured by its score, the estimate with its
-/// viewing direction and, when known, the ground truth.
+/// viewport box (drawn twice when it crosses the seam) and mask; and a floor plan with rooms
+/// and their names, doors, windows, every reference position coloured by its score, the
+/// estimate with its viewing direction, the other candidates numbered in ranking order, the
+/// ground truth when known, a scale bar, and the legend below it.
 #pragma once
 
 #include <algorithm>
@@ -255,34 +256,73 @@ inline void draw_floor_plan(Canvas& cv, const PictureInputs& in, int x0, int y0,
                 cv.disc(p.x() + r * std::cos(k * pi / 24), p.y() + r * std::sin(k * pi / 24), 0.7,
                         {0, 0, 0});
     }
-    const auto pose_marker = [&](const geometry::Pose& pose, Rgb c) {
+    // Room names at their floors' centres (the vertex mean, or the bounding-box centre when
+    // that falls outside an L-shaped floor).
+    for (int r = 0; r < int(s.rooms.size()); ++r) {
+        const auto& floor = s.rooms[std::size_t(r)].floor_xy;
+        if (floor.empty() || s.rooms[std::size_t(r)].type.empty())
+            continue;
+        Eigen::Vector2d c = Eigen::Vector2d::Zero(), lo = floor.front(), hi = floor.front();
+        for (const auto& p : floor) {
+            c += p;
+            lo = lo.cwiseMin(p);
+            hi = hi.cwiseMax(p);
+        }
+        c /= double(floor.size());
+        if (scene::room_at(s, c.x(), c.y()) != r)
+            c = 0.5 * (lo + hi);
+        const std::string name = s.rooms[std::size_t(r)].type;
+        const auto p = px(c);
+        cv.text(int(p.x()) - 3 * int(name.size()), int(p.y()) - 14, name, {120, 110, 95}, 1);
+    }
+    // The other candidates (their final poses), numbered in ranking order, then the truth and
+    // the final estimate on top.
+    const auto pose_marker = [&](const geometry::Pose& pose, Rgb c, double radius) {
         const auto p = px(pose.position_m().head<2>());
         Eigen::Vector2d f = pose.forward().head<2>();
         if (f.norm() > 1e-9)
             f.normalize();
         const auto q = px(pose.position_m().head<2>() + 0.8 * f);
         cv.line(p.x(), p.y(), q.x(), q.y(), c, 3.0);
-        cv.disc(p.x(), p.y(), 6.5, {255, 255, 255});
-        cv.disc(p.x(), p.y(), 5.0, c);
+        cv.disc(p.x(), p.y(), radius + 1.5, {255, 255, 255});
+        cv.disc(p.x(), p.y(), radius, c);
+        return p;
     };
-    if (in.truth)
-        pose_marker(*in.truth, {30, 170, 60});
-    pose_marker(in.result.pose, {200, 20, 160});
-    // Legend.
-    int lx = x0 + 8;
-    const int ly = y0 + h - 20;
-    cv.disc(lx + 5, ly + 7, 5, {200, 20, 160});
-    lx = cv.text(lx + 14, ly, "ESTIMATE", {40, 40, 40});
-    if (in.truth) {
-        cv.disc(lx + 12, ly + 7, 5, {30, 170, 60});
-        lx = cv.text(lx + 21, ly, "TRUTH", {40, 40, 40});
+    const Rgb other{240, 140, 20};
+    const auto ranking = in.result.ranking();
+    for (std::size_t k = ranking.size(); k-- > 1;) {
+        const auto p = pose_marker(in.result.candidates[ranking[k]].final_pose(), other, 4.0);
+        cv.text(int(p.x()) + 7, int(p.y()) - 7, std::to_string(k + 1), other, 1);
     }
-    lx = cv.text(lx + 12, ly, "SCORE", {40, 40, 40});
+    if (in.truth)
+        pose_marker(*in.truth, {30, 170, 60}, 5.0);
+    pose_marker(in.result.pose, {200, 20, 160}, 5.0);
+    // Scale bar: 1 m (2 m or 5 m when 1 m is short), bottom right.
+    const double bar_m = scale >= 40 ? 1.0 : scale >= 20 ? 2.0 : 5.0;
+    const double bx1 = x0 + w - 16, bx0 = bx1 - bar_m * scale, by = y0 + h - 14;
+    cv.line(bx0, by, bx1, by, {40, 40, 40}, 2.0);
+    cv.line(bx0, by - 4, bx0, by + 4, {40, 40, 40}, 1.5);
+    cv.line(bx1, by - 4, bx1, by + 4, {40, 40, 40}, 1.5);
+    cv.text(int(bx0), int(by) - 14, std::to_string(int(bar_m)) + " M", {40, 40, 40}, 1);
+}
+
+/// The floor plan's legend, one line at (x, y) (below the plan).
+inline void draw_legend(Canvas& cv, const PictureInputs& in, int x, int y) {
+    const Rgb ink{40, 40, 40};
+    cv.disc(x + 5, y + 7, 5, {200, 20, 160});
+    x = cv.text(x + 14, y, "ESTIMATE", ink);
+    cv.disc(x + 12, y + 7, 4, {240, 140, 20});
+    x = cv.text(x + 21, y, "OTHER CANDIDATES", ink);
+    if (in.truth) {
+        cv.disc(x + 12, y + 7, 5, {30, 170, 60});
+        x = cv.text(x + 21, y, "TRUTH", ink);
+    }
+    x = cv.text(x + 12, y, "SCORE", ink);
     for (int k = 0; k < 60; ++k)
         for (int yy = 0; yy < 14; ++yy)
-            cv.blend(lx + 4 + k, ly + yy, score_colour(k / 59.0));
-    lx = cv.text(lx + 70, ly, "DOOR", render::semantic_palette[4]);
-    cv.text(lx + 12, ly, "WINDOW", render::semantic_palette[5]);
+            cv.blend(x + 4 + k, y + yy, score_colour(k / 59.0));
+    x = cv.text(x + 70, y, "DOOR", render::semantic_palette[4]);
+    cv.text(x + 12, y, "WINDOW", render::semantic_palette[5]);
 }
 
 inline std::string fixed(double v, int digits) {
@@ -299,8 +339,8 @@ inline std::string fixed(double v, int digits) {
     const double qscale = double(panel) / in.query.height;
     const int qw = std::max(1, int(std::lround(in.query.width * qscale)));
     const int width = std::max(gap + qw + gap + qw + gap + 2 * 256 + gap, 900);
-    const int plan_h = 460;
-    Canvas cv(width, label + panel + gap + label + plan_h + gap, {250, 250, 250});
+    const int plan_h = 460, legend = 22;
+    Canvas cv(width, label + panel + gap + label + plan_h + legend + gap, {250, 250, 250});
     const Rgb ink{30, 30, 30};
 
     int x = gap, y = label;
@@ -377,6 +417,7 @@ inline std::string fixed(double v, int digits) {
     cv.text(gap, y, caption, ink);
     cv.rect(gap, y + label, width - gap, y + label + plan_h - 1, {200, 200, 200}, 1.0);
     detail::draw_floor_plan(cv, in, gap + 1, y + label + 1, width - 2 * gap - 2, plan_h - 2);
+    detail::draw_legend(cv, in, gap, y + label + plan_h + 6);
     return cv.image();
 }
 
