@@ -190,13 +190,47 @@ inline void refuse_overwriting(const std::string& out, const std::string& flag,
     }
 }
 
-/// A subcommand: its usage line, the switches that take no value, and its body (returns exit code).
+/// One option of a subcommand as `--help` explains it: its spelling with its value
+/// ("--top N") and what it does, with its default.
+struct OptionHelp {
+    std::string option;
+    std::string text;
+};
+
+/// The options of several lists, in order.
+[[nodiscard]] inline std::vector<OptionHelp>
+joined(std::initializer_list<std::vector<OptionHelp>> parts) {
+    std::vector<OptionHelp> out;
+    for (const auto& part : parts)
+        out.insert(out.end(), part.begin(), part.end());
+    return out;
+}
+
+/// Options shared by several subcommands.
+inline const std::vector<OptionHelp> threads_help{
+    {"--threads N", "worker threads of the network and the renderer (default: every core)"}};
+
+/// A subcommand: its usage line, the switches that take no value, its body (returns the exit
+/// code), and what each of its options does (printed by `--help`).
 struct Command {
     std::string usage;
     std::string summary;
     std::set<std::string> flags;
     std::function<int(const Args&)> run;
+    std::vector<OptionHelp> options;
 };
+
+/// `spvloc NAME --help`: the usage line, the summary and every option.
+[[nodiscard]] inline std::string help_text(const Command& c) {
+    std::string out = "usage: spvloc " + c.usage + "\n\n" + c.summary + "\n";
+    if (!c.options.empty())
+        out += "\noptions:\n";
+    for (const OptionHelp& o : c.options) {
+        const std::string pad(o.option.size() < 26 ? 26 - o.option.size() : 1, ' ');
+        out += "  " + o.option + pad + o.text + "\n";
+    }
+    return out;
+}
 
 /// All subcommands by name; each commands/<name>.cpp adds itself with a static Registrar.
 inline std::map<std::string, Command>& registry() {

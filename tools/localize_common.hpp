@@ -55,6 +55,29 @@ inline const std::set<std::string> grid_options{"grid", "grid-step", "height"};
     }
 }
 
+/// --help of the grid options.
+inline const std::vector<OptionHelp> grid_help{
+    {"--grid global|rooms",
+     "reference grid: one lattice over the home (default, the paper's) or one per room"},
+    {"--grid-step M", "grid spacing in metres (default 1.2)"},
+    {"--height M", "absolute z of the reference panoramas in metres (default 1.4)"}};
+
+/// --help of the ranking options.
+inline const std::vector<OptionHelp> ranking_help{
+    {"--protocol P",
+     "recommended (default: top 3 at least 1 m apart, each verified) or paper (the reference's "
+     "top 3 by score); the flags below override it"},
+    {"--top N", "candidates that get a pose (default 3)"},
+    {"--refine K",
+     "refinement iterations: render a panorama at the estimate and re-run (default 0)"},
+    {"--refine-candidates M", "refine the best M of the top N, keep the best-scoring (default 1)"},
+    {"--candidate-spacing D",
+     "the top N at least D metres apart in the floor plan (default 1; paper 0)"},
+    {"--verify M",
+     "verify the best M by rendering the model at each pose and comparing with the photo's "
+     "decoded semantics (default 3; paper 0; needs the scene)"},
+    {"--verify-weight W", "weight of the verification in the ranking score (default 1)"}};
+
 /// Bounds of --top (the localizer keeps at most every reference anyway) and --refine (each
 /// iteration renders a panorama and reruns the network per candidate).
 inline constexpr long max_top = 1000, max_refine = 20;

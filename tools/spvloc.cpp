@@ -33,7 +33,7 @@ int main(int argc, char** argv) {
     try {
         Args args(std::vector<std::string>(argv + 2, argv + argc), command.flags);
         if (args.flag("help")) {
-            std::printf("usage: spvloc %s\n", command.usage.c_str());
+            std::printf("%s", help_text(command).c_str());
             return 0;
         }
         return command.run(args);

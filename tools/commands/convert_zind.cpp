@@ -78,6 +78,7 @@ const spvloc::cli::Registrar registrar{
                          images);
          }
          return 0;
-     }}};
+     },
+     {{"--floor K", "convert floor K only (default: every floor, one scene folder each)"}}}};
 
 } // namespace

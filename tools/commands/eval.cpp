@@ -196,6 +196,20 @@ const spvloc::cli::Registrar registrar{
      "[--limit N]",
      "localize every query of a test set; recalls, medians, chance level, timing",
      {"help"},
-     run}};
+     run,
+     spvloc::cli::joined(
+         {{{"--testset DIR", "the test set folder (testset.csv, spvloc testset)"},
+           {"--model M.safetensors", "the network's weights"}},
+          spvloc::cli::grid_help,
+          spvloc::cli::ranking_help,
+          {{"--json OUT", "write the report as JSON: the tables, the room split, per-scene "
+                          "results, a record per query and the confidence's calibration"},
+           {"--reliability OUT.png", "draw the confidence's reliability diagram (needs a model "
+                                     "with a confidence for these options)"},
+           {"--fit-confidence OUT.safetensors",
+            "fit the confidence model on this evaluation's queries (use the selection set) and "
+            "write the weights with it"},
+           {"--limit N", "evaluate the first N queries only (default 0: all)"}},
+          spvloc::cli::threads_help})}};
 
 } // namespace

@@ -89,6 +89,7 @@ const spvloc::cli::Registrar registrar{
          for (const auto& w : scene.warnings)
              std::fprintf(stderr, "warning: %s\n", w.c_str());
          return 0;
-     }}};
+     },
+     {{"--json", "print JSON (rooms, floor area, doors, windows, panoramas, ...)"}}}};
 
 } // namespace

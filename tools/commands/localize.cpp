@@ -412,6 +412,24 @@ const spvloc::cli::Registrar registrar{
      "--threads N --grid global|rooms --grid-step M --height M]",
      "6-DoF pose of a photo in a scene (JSON with --json; one result per image)",
      {"json", "help"},
-     run}};
+     run,
+     spvloc::cli::joined(
+         {{{"--scene SCENE", "the building model (Structured3D folder); references are prepared"},
+           {"--cache CACHE", "references prepared by spvloc prepare (the scene it names is "
+                             "still read for --verify, --refine and --viz)"},
+           {"--model M", "the network's weights"},
+           {"--image IMG", "one photo (PNG or JPEG)"},
+           {"--images DIR", "every .png/.jpg of a folder, one result each"},
+           {"--list FILE", "the photos named by a file, one per line; tab-separated fov=DEG "
+                           "and gt=X,Y,Z,YAW_DEG fields per photo"},
+           {"--fov DEG", "full horizontal field of view in degrees (default: from the JPEG's "
+                         "EXIF focal length)"}},
+          spvloc::cli::ranking_help,
+          {{"--json", "print JSON (JSON Lines for several photos) instead of text"},
+           {"--viz F.png|DIR", "draw the result picture (a folder with one per photo for "
+                               "several photos)"},
+           {"--gt X,Y,Z,YAW_DEG", "a known pose (metres, degrees): print and draw the error"}},
+          spvloc::cli::grid_help,
+          spvloc::cli::threads_help})}};
 
 } // namespace

@@ -57,6 +57,10 @@ const spvloc::cli::Registrar registrar{
      "--out CACHE",
      "render and encode a scene's reference panoramas into a cache file",
      {"help"},
-     run}};
+     run,
+     spvloc::cli::joined(
+         {{{"--model M", "the network's weights"}, {"--out CACHE", "the reference cache to write"}},
+          spvloc::cli::grid_help,
+          spvloc::cli::threads_help})}};
 
 } // namespace

@@ -111,7 +111,20 @@ const spvloc::cli::Registrar registrar{
      "--fov D] [--size HxW] [--extent room|home] [--empty] [--seed N] --out F.png",
      "render a panorama or perspective view of a scene (metres, degrees)",
      {"help", "empty"},
-     run}};
+     run,
+     {{"--at X,Y,Z", "camera position in metres"},
+      {"--kind K", "semantic (default), depth, normal or rgb (photo-like)"},
+      {"--yaw D", "a perspective view (with any of the next three) turned D degrees from +y "
+                  "towards +x; without them a panorama"},
+      {"--pitch D", "perspective pitch in degrees, positive looking up"},
+      {"--roll D", "perspective roll in degrees about the viewing axis"},
+      {"--fov D", "perspective full horizontal FoV in degrees (default 90)"},
+      {"--size HxW", "image size (default 128x256 panorama, 256x256 view)"},
+      {"--extent room|home", "what the rays see: the camera's room (default) or the whole home "
+                             "(default for rgb)"},
+      {"--empty", "rgb without furniture"},
+      {"--seed N", "rgb sensor-noise seed"},
+      {"--out F.png", "the image to write"}}}};
 
 /// `spvloc synth` post-step: RGB panoramas (512×1024, as Structured3D's) of every panorama
 /// position, furnished into full/rgb_rawlight.png and empty into empty/rgb_rawlight.png.

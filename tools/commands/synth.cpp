@@ -43,6 +43,9 @@ const spvloc::cli::Registrar registrar{
          std::printf("%s: %zu rooms, %zu panoramas, %zu objects\n", out.c_str(), scene.rooms.size(),
                      scene.panoramas.size(), scene.objects.size());
          return 0;
-     }}};
+     },
+     {{"--seed N", "the home's seed: the same seed gives the same home"},
+      {"--out DIR", "the scene folder to write (must be empty or absent)"},
+      {"--furnished", "add furniture (the full panoramas show it, the empty ones do not)"}}}};
 
 } // namespace

@@ -87,6 +87,15 @@ const spvloc::cli::Registrar registrar{
      "[--seed N] [--per-pano K] [--furniture full|empty|both] [--paper-roll] [--size S]",
      "perspective test queries cropped from RGB panoramas, with testset.csv",
      {"help", "paper-roll"},
-     run}};
+     run,
+     {{"--out DIR", "the test set folder to write"},
+      {"--fov DEG[,DEG...]", "full horizontal FoV of the crops; one set per FoV"},
+      {"--pitch-range D", "pitch drawn from [-D, D] degrees, integers (default 10)"},
+      {"--roll-range D", "roll drawn from [-D, D] degrees, integers (default 10)"},
+      {"--seed N", "draws of yaw, pitch and roll (default 0)"},
+      {"--per-pano K", "poses per panorama (default 1)"},
+      {"--furniture F", "crop the full (default), empty or both RGB panoramas"},
+      {"--paper-roll", "roll about R2·z as the paper's test sets do (default: corrected)"},
+      {"--size S", "crop edge in pixels (default 320, the reference's)"}}}};
 
 } // namespace

@@ -1,0 +1,22 @@
+# `spvloc COMMAND --help` explains every option its usage line names: each `--name` of the usage
+# line starts an entry of the options list (an indented line "  --name ...").
+# cmake -DSPVLOC=bin/spvloc -DCOMMAND=localize -P help.cmake
+execute_process(COMMAND ${SPVLOC} ${COMMAND} --help RESULT_VARIABLE rc OUTPUT_VARIABLE out)
+if(NOT rc EQUAL 0)
+  message(FATAL_ERROR "spvloc ${COMMAND} --help exited ${rc}")
+endif()
+string(REGEX MATCH "^usage: [^\n]*" usage "${out}")
+string(REGEX MATCHALL "--[a-z][a-z0-9-]*" names "${usage}")
+list(REMOVE_DUPLICATES names)
+set(missing)
+foreach(name IN LISTS names)
+  string(REGEX MATCH "\n  ${name}[ \n]" entry "${out}")
+  if(NOT entry)
+    list(APPEND missing ${name})
+  endif()
+endforeach()
+if(missing)
+  message(FATAL_ERROR "spvloc ${COMMAND} --help does not explain: ${missing}\n${out}")
+endif()
+list(LENGTH names count)
+message(STATUS "spvloc ${COMMAND} --help explains all ${count} options")
