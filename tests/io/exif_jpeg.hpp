@@ -20,11 +20,11 @@ namespace spvloc::testing {
 
 /// The EXIF focal-length tags of a test photo; absent ones are not written.
 struct ExifTags {
-    std::optional<std::uint16_t> focal_35mm;        ///< FocalLengthIn35mmFilm, mm
-    std::optional<double> focal_mm;                 ///< FocalLength
-    std::optional<double> focal_plane_x_resolution; ///< pixels per unit
-    std::optional<std::uint16_t> focal_plane_unit;  ///< 2 inch, 3 cm
-    std::optional<std::uint32_t> pixel_x_dimension; ///< PixelXDimension
+    std::optional<std::uint16_t> focal_35mm = std::nullopt;        ///< FocalLengthIn35mmFilm, mm
+    std::optional<double> focal_mm = std::nullopt;                 ///< FocalLength
+    std::optional<double> focal_plane_x_resolution = std::nullopt; ///< pixels per unit
+    std::optional<std::uint16_t> focal_plane_unit = std::nullopt;  ///< 2 inch, 3 cm
+    std::optional<std::uint32_t> pixel_x_dimension = std::nullopt; ///< PixelXDimension
 };
 
 /// Writes `image` as a JPEG at `path` with an EXIF segment holding `tags`.

@@ -66,10 +66,10 @@ struct ExifFov {
     if (const ExifEntry* u = entry(EXIF_TAG_FOCAL_PLANE_RESOLUTION_UNIT, EXIF_FORMAT_SHORT))
         unit_mm = exif_get_short(u->data, order) == 3 ? 10.0 : 25.4;
     double written_width = width;
-    if (const ExifEntry* w = entry(EXIF_TAG_PIXEL_X_DIMENSION, EXIF_FORMAT_LONG))
-        written_width = exif_get_long(w->data, order);
-    else if (const ExifEntry* w = entry(EXIF_TAG_PIXEL_X_DIMENSION, EXIF_FORMAT_SHORT))
-        written_width = exif_get_short(w->data, order);
+    if (const ExifEntry* w32 = entry(EXIF_TAG_PIXEL_X_DIMENSION, EXIF_FORMAT_LONG))
+        written_width = exif_get_long(w32->data, order);
+    else if (const ExifEntry* w16 = entry(EXIF_TAG_PIXEL_X_DIMENSION, EXIF_FORMAT_SHORT))
+        written_width = exif_get_short(w16->data, order);
     const double focal_mm = rational(focal), px_per_mm = rational(resolution) / unit_mm;
     if (!(focal_mm > 0.0 && px_per_mm > 0.0 && written_width > 0.0))
         return std::nullopt;

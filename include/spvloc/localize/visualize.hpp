@@ -262,15 +262,15 @@ inline void draw_floor_plan(Canvas& cv, const PictureInputs& in, int x0, int y0,
         const auto& floor = s.rooms[std::size_t(r)].floor_xy;
         if (floor.empty() || s.rooms[std::size_t(r)].type.empty())
             continue;
-        Eigen::Vector2d c = Eigen::Vector2d::Zero(), lo = floor.front(), hi = floor.front();
+        Eigen::Vector2d c = Eigen::Vector2d::Zero(), box_lo = floor.front(), box_hi = floor.front();
         for (const auto& p : floor) {
             c += p;
-            lo = lo.cwiseMin(p);
-            hi = hi.cwiseMax(p);
+            box_lo = box_lo.cwiseMin(p);
+            box_hi = box_hi.cwiseMax(p);
         }
         c /= double(floor.size());
         if (scene::room_at(s, c.x(), c.y()) != r)
-            c = 0.5 * (lo + hi);
+            c = 0.5 * (box_lo + box_hi);
         const std::string name = s.rooms[std::size_t(r)].type;
         const auto p = px(c);
         cv.text(int(p.x()) - 3 * int(name.size()), int(p.y()) - 14, name, {120, 110, 95}, 1);
