@@ -46,6 +46,19 @@ TEST_SUITE("geometry") {
               doctest::Approx(px.y() + 0.5));
     }
 
+    TEST_CASE("geometry/pinhole: a resized image's camera sees every point at the resized pixel") {
+        const auto cam = g::PinholeCamera::from_fov(1.1, 320, 240);
+        const auto half = cam.scaled(0.4, 128, 96);
+        CHECK(half.width() == 128);
+        CHECK(half.horizontal_fov_rad() == doctest::Approx(1.1));
+        for (const Eigen::Vector3d p :
+             {Eigen::Vector3d(0.3, -0.2, 2.0), Eigen::Vector3d(-1, 1, 3)}) {
+            const Eigen::Vector2d a = cam.project(p), b = half.project(p);
+            CHECK(b.x() == doctest::Approx((a.x() + 0.5) * 0.4 - 0.5));
+            CHECK(b.y() == doctest::Approx((a.y() + 0.5) * 0.4 - 0.5));
+        }
+    }
+
     TEST_CASE("geometry/pinhole: camera from K, project/unproject round trip") {
         Eigen::Matrix3d k;
         k << 300.0, 0.0, 161.0, 0.0, 310.0, 118.5, 0.0, 0.0, 1.0;

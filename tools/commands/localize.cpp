@@ -155,11 +155,8 @@ fs::path batch_picture(const fs::path& dir, const std::vector<QueryImage>& image
 nlohmann::ordered_json result_json(const loc::LocalizeResult& r, double prepare_ms,
                                    const spvloc::scene::Scene* scene,
                                    const std::optional<spvloc::geometry::Pose>& gt) {
-    const auto number = [](double v) {
-        return std::isfinite(v) ? nlohmann::ordered_json(v) : nlohmann::ordered_json(nullptr);
-    };
     nlohmann::ordered_json j;
-    j["confidence"] = number(r.confidence);
+    j["confidence"] = loc::finite_or_null(r.confidence);
     j["ambiguous"] = r.ambiguous;
     j["candidates"] = nlohmann::ordered_json::array();
     // The final estimate first, then the other candidates in score order, each with its
@@ -181,7 +178,7 @@ nlohmann::ordered_json result_json(const loc::LocalizeResult& r, double prepare_
             cj["refined_score"] = c.refinement.back().score;
         if (c.verification >= 0.0f)
             cj["verification"] = c.verification;
-        cj["confidence"] = number(c.confidence);
+        cj["confidence"] = loc::finite_or_null(c.confidence);
         const int room = scene ? spvloc::scene::room_at(*scene, p.x(), p.y()) : -1;
         cj["room"] = room < 0
                          ? nlohmann::ordered_json(nullptr)

@@ -52,6 +52,14 @@ class PinholeCamera {
         return {k(0, 0), k(1, 1), k(0, 2), k(1, 2), width, height};
     }
 
+    /// The same camera for its image resized by `scale` to width × height: f' = f · scale and,
+    /// pixel centres being at integers, c' = (c + ½) · scale − ½.
+    [[nodiscard]] PinholeCamera scaled(double scale, int width, int height) const {
+        check_size(width, height);
+        return {fx_ * scale, fy_ * scale, (cx_ + 0.5) * scale - 0.5, (cy_ + 0.5) * scale - 0.5,
+                width,       height};
+    }
+
     [[nodiscard]] double fx() const noexcept { return fx_; }
     [[nodiscard]] double fy() const noexcept { return fy_; }
     [[nodiscard]] double cx() const noexcept { return cx_; }

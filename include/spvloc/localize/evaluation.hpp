@@ -245,9 +245,7 @@ template <EvaluationBackend Backend>
     }
     const std::size_t n = set.queries.size();
     std::vector<std::vector<geometry::Pose>> estimates(n);
-    std::vector<std::vector<EstimateSignals>> signals(n);
-    std::vector<ConfidenceFeatures> features(n);
-    std::vector<double> confidence(n);
+    std::vector<QueryRecord> records(n);
     std::vector<geometry::Pose> truth(n);
     std::vector<double> chance(n);
     std::vector<QueryRooms> rooms(n);
@@ -284,10 +282,12 @@ template <EvaluationBackend Backend>
                                    " signals for " + std::to_string(answer.poses.size()) +
                                    " estimates");
             estimates[i] = std::move(answer.poses);
-            signals[i] = std::move(answer.signals);
-            features[i] = answer.features;
-            confidence[i] = answer.confidence;
             truth[i] = ground_truth_pose(q, set.roll_axis);
+            records[i] = {q.path, {}, answer.features, answer.confidence};
+            for (std::size_t k = 0; k < estimates[i].size(); ++k)
+                records[i].estimates.push_back(
+                    {geometry::pose_error(estimates[i][k], truth[i]),
+                     answer.signals.empty() ? EstimateSignals{} : answer.signals[k]});
             chance[i] = chance_within_1m(references, truth[i].position_m());
             const auto room_of = [&](const geometry::Pose& p) {
                 return int(backend.room_at(p.position_m().x(), p.position_m().y()));
@@ -311,18 +311,15 @@ template <EvaluationBackend Backend>
         scenes[s].top3_recall_1m = m.top3_6d.recall_1m;
     }
     report.scenes = std::move(scenes);
-    for (std::size_t i = 0; i < n; ++i) {
-        QueryRecord record{set.queries[i].path, {}, features[i], confidence[i]};
-        for (std::size_t k = 0; k < estimates[i].size(); ++k)
-            record.estimates.push_back({geometry::pose_error(estimates[i][k], truth[i]),
-                                        signals[i].empty() ? EstimateSignals{} : signals[i][k]});
-        report.records.push_back(std::move(record));
-    }
-    if (std::all_of(confidence.begin(), confidence.end(),
-                    [](double c) { return std::isfinite(c); })) {
+    report.records = std::move(records);
+    if (std::all_of(report.records.begin(), report.records.end(),
+                    [](const QueryRecord& q) { return std::isfinite(q.confidence); })) {
+        std::vector<double> confidence;
         std::vector<std::uint8_t> hits;
-        for (const QueryRecord& q : report.records)
+        for (const QueryRecord& q : report.records) {
+            confidence.push_back(q.confidence);
             hits.push_back(q.hit());
+        }
         report.calibration = localize::calibration(confidence, hits);
     }
     report.scene_count = scene_order.size();
@@ -330,6 +327,11 @@ template <EvaluationBackend Backend>
     report.queries_per_s = localize_s > 0.0 ? double(n) / localize_s : 0.0;
     report.prepare_s_per_scene = prepare_s / double(scene_order.size());
     return report;
+}
+
+/// A JSON number, or null for NaN and infinities (unknown values, medians of no query).
+[[nodiscard]] inline nlohmann::ordered_json finite_or_null(double v) {
+    return std::isfinite(v) ? nlohmann::ordered_json(v) : nlohmann::ordered_json(nullptr);
 }
 
 /// The `--json` object of `spvloc eval`: {"n", "6d", "2d", "rooms", "chance_recall_1m",
@@ -343,9 +345,6 @@ template <EvaluationBackend Backend>
 /// (QueryRecord, best first; unknown values null); "calibration" ({"ece", "auroc", "bins": [{"lo",
 /// "hi", "count", "mean_confidence", "accuracy"}]}) is there when every query has a confidence.
 [[nodiscard]] inline nlohmann::ordered_json report_json(const EvaluationReport& r) {
-    const auto number = [](double v) {
-        return std::isfinite(v) ? nlohmann::ordered_json(v) : nlohmann::ordered_json(nullptr);
-    };
     const auto table = [&](const EvaluationTable& t) {
         nlohmann::ordered_json j;
         j["recall_10cm"] = t.top1.recall_10cm;
@@ -354,8 +353,8 @@ template <EvaluationBackend Backend>
         j["recall_1m"] = t.top1.recall_1m;
         j["recall_1m_30deg"] = t.top1.recall_1m_30deg;
         j["top3_recall_1m"] = t.top3_recall_1m;
-        j["median_terr_cm"] = number(t.top1.median_terr_cm);
-        j["median_rerr_deg"] = number(t.top1.median_rerr_deg);
+        j["median_terr_cm"] = finite_or_null(t.top1.median_terr_cm);
+        j["median_rerr_deg"] = finite_or_null(t.top1.median_rerr_deg);
         return j;
     };
     nlohmann::ordered_json j;
@@ -383,15 +382,15 @@ template <EvaluationBackend Backend>
     for (const QueryRecord& q : r.records) {
         nlohmann::ordered_json list = nlohmann::ordered_json::array();
         for (const EstimateRecord& e : q.estimates)
-            list.push_back({{"terr_m", number(e.error.translation_m)},
-                            {"terr_2d_m", number(e.error.translation_2d_m)},
-                            {"rerr_deg", number(e.error.rotation_deg)},
-                            {"score", number(e.signals.score)},
-                            {"refined_score", number(e.signals.refined_score)},
-                            {"verification", number(e.signals.verification)}});
+            list.push_back({{"terr_m", finite_or_null(e.error.translation_m)},
+                            {"terr_2d_m", finite_or_null(e.error.translation_2d_m)},
+                            {"rerr_deg", finite_or_null(e.error.rotation_deg)},
+                            {"score", finite_or_null(e.signals.score)},
+                            {"refined_score", finite_or_null(e.signals.refined_score)},
+                            {"verification", finite_or_null(e.signals.verification)}});
         j["queries"].push_back(
             {{"query", q.query},
-             {"confidence", number(q.confidence)},
+             {"confidence", finite_or_null(q.confidence)},
              {"features", {q.features.best, q.features.margin2, q.features.margin3}},
              {"estimates", std::move(list)}});
     }
@@ -403,8 +402,8 @@ template <EvaluationBackend Backend>
                             {"count", b.count},
                             {"mean_confidence", b.mean_confidence},
                             {"accuracy", b.accuracy}});
-        j["calibration"] = {{"ece", number(r.calibration->ece)},
-                            {"auroc", number(r.calibration->auroc)},
+        j["calibration"] = {{"ece", finite_or_null(r.calibration->ece)},
+                            {"auroc", finite_or_null(r.calibration->auroc)},
                             {"bins", std::move(bins)}};
     }
     return j;

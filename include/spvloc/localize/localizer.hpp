@@ -502,11 +502,7 @@ template <nn::NetworkConfig Config> class Localizer {
         }
         const geometry::PinholeCamera square = padded_camera(camera);
         const double scale = double(s) / double(square.width());
-        Eigen::Matrix3d kq = square.k();
-        kq.topRows<2>() *= scale;
-        kq(0, 2) += 0.5 * scale - 0.5; // pixel centres at integers: c' = (c + ½)·scale − ½
-        kq(1, 2) += 0.5 * scale - 0.5;
-        const geometry::PinholeCamera small = geometry::PinholeCamera::from_k(kq, s, s);
+        const geometry::PinholeCamera small = square.scaled(scale, s, s);
         const SquarePadding pad = square_padding(camera.width(), camera.height());
         const auto inside = [&](int px, double start, int extent) {
             const double x = (px + 0.5) / scale - 0.5; // pixel centre in the padded square

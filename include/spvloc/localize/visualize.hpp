@@ -351,12 +351,8 @@ inline std::string fixed(double v, int digits) {
     // The model's semantics seen from the estimate, blended over the photo.
     cv.text(x, 4, "MODEL AT ESTIMATE", ink);
     cv.blit(in.query, x, y, qw, panel);
-    Eigen::Matrix3d k = in.camera.k();
-    k.topRows<2>() *= qscale;
-    k(0, 2) = (in.camera.cx() + 0.5) * qscale - 0.5;
-    k(1, 2) = (in.camera.cy() + 0.5) * qscale - 0.5;
     try {
-        const auto cam = geometry::PinholeCamera::from_k(k, qw, panel);
+        const auto cam = in.camera.scaled(qscale, qw, panel);
         const auto g = in.renderer.perspective(in.result.pose, cam, render::Extent::home);
         cv.blit(render::colorize_semantic(g), x, y, qw, panel, 0.55f);
     } catch (const config_error&) {
