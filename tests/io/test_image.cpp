@@ -2,6 +2,8 @@
 /// @file PNG/JPG round trips and errors of io/image.hpp.
 #include <filesystem>
 #include <fstream>
+#include <iterator>
+#include <vector>
 
 #include <doctest/doctest.h>
 
@@ -40,7 +42,7 @@ TEST_CASE("image write/read round trip, grayscale conversion and errors naming t
     CHECK_THROWS_AS((void)spvloc::io::read_image_rgb(dir + "/missing.png"), spvloc::io_error);
     CHECK_THROWS_AS((void)spvloc::io::make_image(0, 3, 3), spvloc::shape_error);
     spvloc::io::Image broken = rgb;
-    broken.pixels.pop_back();
+    broken.pixels.resize(broken.pixels.size() - 1);
     CHECK_THROWS_AS(spvloc::io::write_image(dir + "/x.png", broken), spvloc::shape_error);
 }
 
@@ -57,4 +59,38 @@ TEST_CASE("a header declaring more pixels than spvloc reads is refused before de
                          doctest::Contains("io_huge_header.png: image is 12000x12000, more than "
                                            "the 134 megapixels spvloc reads"),
                          spvloc::format_error);
+}
+
+TEST_CASE("empty IDAT chunks are dropped before stb decodes a PNG, and huge files are refused") {
+    const std::string dir = SPVLOC_TEST_OUTPUT_DIR;
+    spvloc::io::Image rgb = spvloc::io::make_image(6, 4, 3);
+    for (std::size_t i = 0; i < rgb.pixels.size(); ++i)
+        rgb.pixels[i] = std::uint8_t(i * 11);
+    spvloc::io::write_image(dir + "/io_idat.png", rgb);
+    std::ifstream in(dir + "/io_idat.png", std::ios::binary);
+    std::vector<char> bytes((std::istreambuf_iterator<char>(in)), {});
+    // After the signature (8) and IHDR (25): an empty IDAT chunk (length 0, type, CRC) as a
+    // valid encoder may write it; stb copied it from a null buffer.
+    const char empty_idat[] = {0, 0, 0, 0, 'I', 'D', 'A', 'T', 0x35, char(0xaf), 0x06, 0x1e};
+    bytes.insert(bytes.begin() + 33, empty_idat, empty_idat + sizeof empty_idat);
+    std::ofstream(dir + "/io_idat_empty.png", std::ios::binary).write(bytes.data(), bytes.size());
+    CHECK(spvloc::io::read_image_rgb(dir + "/io_idat_empty.png").pixels == rgb.pixels);
+
+    // The fuzzer's input: a 16-bit header, then only an empty IDAT.
+    CHECK_THROWS_WITH_AS((void)spvloc::io::read_image_rgb(SPVLOC_TEST_DATA_DIR
+                                                          "/regressions/image/png_empty_idat.png"),
+                         doctest::Contains("png_empty_idat.png: cannot decode image"),
+                         spvloc::io_error);
+
+    // A sparse file just over the limit is refused before anything is read.
+    const std::string huge = dir + "/io_huge_file.png";
+    std::ofstream(huge).put('x');
+    std::filesystem::resize_file(huge, spvloc::io::max_image_file_bytes + 1);
+    CHECK_THROWS_WITH_AS((void)spvloc::io::read_image_rgb(huge),
+                         doctest::Contains("io_huge_file.png: image file is 1073741825 bytes, "
+                                           "more than the 1 GiB spvloc reads"),
+                         spvloc::format_error);
+    std::filesystem::remove(huge);
+    CHECK_THROWS_WITH_AS((void)spvloc::io::read_image_rgb(dir),
+                         doctest::Contains("cannot read image"), spvloc::io_error);
 }

@@ -8,9 +8,11 @@
 #include <algorithm>
 #include <cctype>
 #include <cstdint>
+#include <filesystem>
 #include <fstream>
 #include <iterator>
 #include <string>
+#include <system_error>
 #include <vector>
 
 #include <stb/stb_image.h>
@@ -42,31 +44,58 @@ using Image = geometry::ImageU8;
 /// header can declare gigapixels, and decoding would allocate them before noticing anything.
 inline constexpr std::uint64_t max_image_pixels = std::uint64_t(1) << 27;
 
-/// Throws format_error when a PNG file declares a chunk longer than the bytes that follow it:
-/// stb would first allocate the declared size (up to 4 GB) and only then notice the truncation.
-inline void check_png_chunks(const std::string& path) {
-    std::ifstream in(path, std::ios::binary);
-    std::vector<unsigned char> bytes((std::istreambuf_iterator<char>(in)), {});
+/// The largest image file read_image_rgb reads into memory (1 GiB: an uncompressed 16-bit RGB
+/// PNG of max_image_pixels is 0.8 GB).
+inline constexpr std::uintmax_t max_image_file_bytes = std::uintmax_t(1) << 30;
+
+/// Checks a PNG's chunk lengths against the bytes that follow them and drops empty IDAT chunks,
+/// in place; leaves other formats alone. Throws format_error naming the byte offset of a chunk
+/// longer than the file: stb would first allocate the declared size (up to 4 GB) and only then
+/// notice the truncation. Empty IDAT chunks are valid PNG, but stb copies a leading one from a
+/// null buffer (undefined behaviour, found by fuzzing); without them the image is the same.
+inline void sanitize_png_chunks(const std::string& path, std::vector<unsigned char>& bytes) {
     static constexpr unsigned char signature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
     if (bytes.size() < 8 || !std::equal(signature, signature + 8, bytes.begin()))
         return;
     for (std::size_t at = 8; at + 8 <= bytes.size();) {
         const std::uint64_t length = (std::uint64_t(bytes[at]) << 24) | (bytes[at + 1] << 16) |
                                      (bytes[at + 2] << 8) | bytes[at + 3];
-        if (at + 12 + length > bytes.size())
+        const std::uint64_t end = at + 12 + length; // length, type, data, CRC
+        if (end > bytes.size())
             throw format_error(path + ": PNG chunk at byte " + std::to_string(at) + " declares " +
                                std::to_string(length) + " bytes, more than the file holds");
-        at += 12 + length;
+        if (length == 0 && std::equal(bytes.begin() + at + 4, bytes.begin() + at + 8, "IDAT"))
+            bytes.erase(bytes.begin() + at, bytes.begin() + end);
+        else
+            at = end;
     }
 }
 
+/// stb's reason for its last failure, or "unknown reason" where it gives none.
+[[nodiscard]] inline std::string stb_failure() {
+    const char* why = stbi_failure_reason();
+    return why && *why ? why : "unknown reason";
+}
+
 /// Decodes a PNG/JPG/BMP/... file to 8-bit RGB. Throws io_error naming the file when it cannot
-/// be read or decoded, and format_error when it has no pixels or a PNG chunk is truncated.
+/// be read or decoded, and format_error when it has no pixels, more than max_image_pixels or a
+/// truncated PNG chunk. The file is read once and decoded from memory.
 [[nodiscard]] inline Image read_image_rgb(const std::string& path) {
+    std::error_code ec;
+    const std::uintmax_t file_bytes = std::filesystem::file_size(path, ec);
+    std::ifstream in(path, std::ios::binary);
+    if (ec || !in)
+        throw io_error(path + ": cannot read image (cannot open a file there)");
+    if (file_bytes > max_image_file_bytes)
+        throw format_error(path + ": image file is " + std::to_string(file_bytes) +
+                           " bytes, more than the " + std::to_string(max_image_file_bytes >> 30) +
+                           " GiB spvloc reads");
+    std::vector<unsigned char> bytes((std::istreambuf_iterator<char>(in)), {});
+    sanitize_png_chunks(path, bytes);
+    const int size = int(bytes.size());
     int w = 0, h = 0, c = 0;
-    if (!stbi_info(path.c_str(), &w, &h, &c)) {
-        const char* why = stbi_failure_reason();
-        throw io_error(path + ": cannot read image (" + (why ? why : "unknown reason") + ")");
+    if (!stbi_info_from_memory(bytes.data(), size, &w, &h, &c)) {
+        throw io_error(path + ": cannot read image (" + stb_failure() + ")");
     }
     if (w <= 0 || h <= 0)
         throw format_error(path + ": image has no pixels (" + std::to_string(h) + "x" +
@@ -75,12 +104,10 @@ inline void check_png_chunks(const std::string& path) {
         throw format_error(path + ": image is " + std::to_string(h) + "x" + std::to_string(w) +
                            ", more than the " + std::to_string(max_image_pixels / 1000000) +
                            " megapixels spvloc reads");
-    check_png_chunks(path);
     // stbi_load converts 16-bit to 8-bit and any channel count to the requested 3.
-    unsigned char* data = stbi_load(path.c_str(), &w, &h, &c, 3);
+    unsigned char* data = stbi_load_from_memory(bytes.data(), size, &w, &h, &c, 3);
     if (!data) {
-        const char* why = stbi_failure_reason();
-        throw io_error(path + ": cannot decode image (" + (why ? why : "unknown reason") + ")");
+        throw io_error(path + ": cannot decode image (" + stb_failure() + ")");
     }
     Image img{w, h, 3, std::vector<std::uint8_t>(data, data + std::size_t(w) * std::size_t(h) * 3)};
     stbi_image_free(data);
