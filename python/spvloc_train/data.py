@@ -87,6 +87,9 @@ class DataConfig:
     fov_focus_prob: float = 0.0
     fov_focus_deg: tuple = (75.0, 105.0)
     home_max_rooms: int = 10  # the generator's room-count upper bound for training homes
+    # Share of training homes redrawn in the plain finish of real apartments (white paint,
+    # painted doors, light floors; scene::apply_plain_finish), decided per home seed.
+    plain_finish_prob: float = 0.0
     # Queries per home in a batch: batch_size / queries_per_home homes, so that each query
     # also meets the other queries' panoramas of other rooms (wrong-room negatives).
     queries_per_home: int = 1
@@ -123,7 +126,8 @@ def sampler_options(data: DataConfig, query_size: int, pano_size=(128, 256), tra
                 threads=int(data.threads), photo_size=int(data.photo_size),
                 fov_focus_prob=float(data.fov_focus_prob),
                 fov_focus_deg=tuple(float(v) for v in data.fov_focus_deg),
-                home_max_rooms=int(data.home_max_rooms))
+                home_max_rooms=int(data.home_max_rooms),
+                plain_finish_prob=float(data.plain_finish_prob))
 
 
 class QueryAugmentation:

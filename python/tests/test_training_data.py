@@ -302,3 +302,16 @@ def test_home_max_rooms_widens_the_homes():
     assert max(default) <= 12 and np.mean(wide) > np.mean(default) + 2
     b = sp.make_batch([40, 41], 1, home_max_rooms=20)
     assert b["query_rgb"].shape[0] == 2
+
+
+def test_plain_finish_brightens_the_homes_and_reaches_the_sampler():
+    # The same homes and poses, redrawn in the plain finish (white paint, light floors).
+    opts = data_mod.sampler_options(data_mod.DataConfig(plain_finish_prob=1.0), 32, (32, 64))
+    assert opts["plain_finish_prob"] == 1.0
+    kw = dict(query_size=32, pano_height=32, pano_width=64)
+    usual = sp.make_batch(SEEDS, 3, **kw)
+    plain = sp.make_batch(SEEDS, 3, plain_finish_prob=1.0, **kw)
+    np.testing.assert_array_equal(usual["pano_semantic"], plain["pano_semantic"])
+    assert plain["query_rgb"].mean() > usual["query_rgb"].mean() + 10
+    with pytest.raises(Exception, match="plain_finish_prob must lie in"):
+        sp.make_batch(SEEDS, 3, plain_finish_prob=1.5, **kw)

@@ -144,3 +144,27 @@ TEST_CASE("training samples: supersampled photo, FoV focus, wider homes") {
     }
     CHECK(wide > small + 20);
 }
+
+TEST_CASE("the plain finish is decided per home seed with the requested share") {
+    int plain = 0;
+    for (std::uint64_t s = 0; s < 2000; ++s) {
+        const bool p = render::TrainingHome::plain_finish_of(s, 0.3);
+        CHECK(p == render::TrainingHome::plain_finish_of(s, 0.3)); // a fixed draw per seed
+        plain += p;
+        CHECK_FALSE(render::TrainingHome::plain_finish_of(s, 0.0));
+        CHECK(render::TrainingHome::plain_finish_of(s, 1.0));
+    }
+    CHECK(plain > 520); // 600 expected, sd 20
+    CHECK(plain < 680);
+    CHECK(render::TrainingHome(5, 10, true).scene().appearance.door.kind == "paint");
+    CHECK(render::TrainingHome(5, 10, false).scene().appearance.door.kind == "wood");
+
+    render::TrainingSampleOptions o = small_options(16);
+    const std::vector<std::uint64_t> seeds{3};
+    for (double bad : {-0.1, 1.5, std::nan("")}) {
+        o.plain_finish_prob = bad;
+        CHECK_THROWS_WITH_AS((void)render::make_training_batch(seeds, 1, o),
+                             doctest::Contains("plain_finish_prob must lie in [0, 1]"),
+                             config_error);
+    }
+}

@@ -318,4 +318,48 @@ TEST_SUITE("scene") {
         CHECK(open_passages > 0);
         CHECK(french > 0);
     }
+
+    TEST_CASE("scene/synth: the plain finish redraws materials only, deterministically") {
+        const Scene original = generate_home(7, {.furnished = true});
+        Scene a = original, b = original;
+        apply_plain_finish(a, 7);
+        apply_plain_finish(b, 7);
+        // Geometry, openings, panoramas and lights are untouched.
+        CHECK(testing::scene_difference(a, original, 0.0) == "appearance defaults");
+        Scene materials_back = a;
+        materials_back.appearance.wall_default = original.appearance.wall_default;
+        materials_back.appearance.floor_default = original.appearance.floor_default;
+        materials_back.appearance.ceiling_default = original.appearance.ceiling_default;
+        materials_back.appearance.door = original.appearance.door;
+        materials_back.appearance.rooms = original.appearance.rooms;
+        CHECK(testing::scene_difference(materials_back, original, 0.0) == "");
+        REQUIRE(a.appearance.lights.size() == original.appearance.lights.size());
+        REQUIRE(a.appearance.rooms.size() == a.rooms.size());
+        int light_walls = 0, rooms = 0, painted_doors = 0, homes = 0;
+        for (std::uint64_t seed = 0; seed < 40; ++seed, ++homes) {
+            Scene s = generate_home(seed);
+            apply_plain_finish(s, seed);
+            painted_doors += s.appearance.door.kind == "paint";
+            for (std::size_t r = 0; r < s.rooms.size(); ++r) {
+                const RoomAppearance& ra = s.appearance.for_room(s.rooms[r].id);
+                CHECK(ra.room_id == s.rooms[r].id);
+                CHECK(ra.wall.kind == "paint");
+                light_walls += ra.wall.albedo.minCoeff() > 0.75f;
+                ++rooms;
+                CHECK(ra.ceiling.albedo.minCoeff() > 0.9f);
+                if (s.rooms[r].type == "bathroom" || s.rooms[r].type == "kitchen")
+                    CHECK(ra.floor.kind == "tile");
+            }
+        }
+        CHECK(painted_doors == homes);
+        CHECK(light_walls == rooms);
+        // Same seed, same materials; another seed, others.
+        for (std::size_t r = 0; r < a.appearance.rooms.size(); ++r) {
+            CHECK(a.appearance.rooms[r].wall.albedo == b.appearance.rooms[r].wall.albedo);
+            CHECK(a.appearance.rooms[r].floor.albedo == b.appearance.rooms[r].floor.albedo);
+        }
+        Scene c = original;
+        apply_plain_finish(c, 8);
+        CHECK(c.appearance.rooms[0].floor.albedo != a.appearance.rooms[0].floor.albedo);
+    }
 }

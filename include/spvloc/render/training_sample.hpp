@@ -68,6 +68,9 @@ struct TrainingSampleOptions {
     int filter_attempts = 10;     ///< query re-draws before the last one is kept anyway
     PhotoOptions photo;           ///< photo quality knobs; seed and furnished are set per sample
     int home_max_rooms = scene::SynthOptions{}.max_rooms; ///< generator's room count upper bound
+    /// Probability that a training home is redrawn in the plain finish of real apartments
+    /// (scene::apply_plain_finish; decided per home seed); 0 keeps the generator's palette.
+    double plain_finish_prob = 0;
 };
 
 /// One reference panorama of a sample.
@@ -101,10 +104,12 @@ class TrainingHome {
   public:
     /// Generates the furnished home of `seed` (furniture only shows in furnished photos) and
     /// builds its renderers. Throws what scene::generate_home and the renderers throw.
-    /// `max_rooms` widens or narrows the generator's room count (its default: 10).
-    explicit TrainingHome(std::uint64_t seed, int max_rooms = scene::SynthOptions{}.max_rooms)
+    /// `max_rooms` widens or narrows the generator's room count (its default: 10);
+    /// `plain_finish` redraws its materials with scene::apply_plain_finish.
+    explicit TrainingHome(std::uint64_t seed, int max_rooms = scene::SynthOptions{}.max_rooms,
+                          bool plain_finish = false)
         : seed_(seed),
-          scene_(std::make_unique<scene::Scene>(scene::generate_home(seed, {true, 1, max_rooms}))),
+          scene_(std::make_unique<scene::Scene>(home_of(seed, max_rooms, plain_finish))),
           semantic_(std::make_unique<SceneRenderer>(*scene_)),
           photo_(std::make_unique<PhotoRenderer>(*scene_)), bounds_(scene::scene_bounds(*scene_)) {
         for (int r = 0; r < int(scene_->rooms.size()); ++r)
@@ -122,7 +127,20 @@ class TrainingHome {
     /// Rooms with a usable floor (index into scene().rooms).
     [[nodiscard]] const std::vector<int>& rooms() const noexcept { return rooms_; }
 
+    /// Whether the home of `seed` gets the plain finish, with probability `prob` (a fixed
+    /// draw per seed, so a home looks the same in every batch).
+    [[nodiscard]] static bool plain_finish_of(std::uint64_t seed, double prob) {
+        return prob > 0 && scene::SynthRng(seed ^ 0x9A1B5EEDull).chance(prob);
+    }
+
   private:
+    static scene::Scene home_of(std::uint64_t seed, int max_rooms, bool plain_finish) {
+        scene::Scene home = scene::generate_home(seed, {true, 1, max_rooms});
+        if (plain_finish)
+            scene::apply_plain_finish(home, seed);
+        return home;
+    }
+
     std::uint64_t seed_;
     std::unique_ptr<scene::Scene> scene_;
     std::unique_ptr<SceneRenderer> semantic_;
@@ -381,6 +399,9 @@ struct TrainingBatch {
 [[nodiscard]] inline TrainingBatch make_training_batch(std::span<const std::uint64_t> home_seeds,
                                                        std::uint64_t seed,
                                                        const TrainingSampleOptions& o) {
+    if (!(o.plain_finish_prob >= 0.0 && o.plain_finish_prob <= 1.0))
+        throw config_error("training batch: plain_finish_prob must lie in [0, 1], got " +
+                           std::to_string(o.plain_finish_prob));
     std::vector<std::uint64_t> unique(home_seeds.begin(), home_seeds.end());
     std::sort(unique.begin(), unique.end());
     unique.erase(std::unique(unique.begin(), unique.end()), unique.end());
@@ -388,8 +409,9 @@ struct TrainingBatch {
     std::vector<std::exception_ptr> errors(std::max(unique.size(), home_seeds.size()));
     parallel_for(0, std::int64_t(unique.size()), [&](std::int64_t i) {
         try {
-            homes[std::size_t(i)] =
-                std::make_unique<TrainingHome>(unique[std::size_t(i)], o.home_max_rooms);
+            homes[std::size_t(i)] = std::make_unique<TrainingHome>(
+                unique[std::size_t(i)], o.home_max_rooms,
+                TrainingHome::plain_finish_of(unique[std::size_t(i)], o.plain_finish_prob));
         } catch (...) {
             errors[std::size_t(i)] = std::current_exception();
         }

@@ -885,4 +885,66 @@ inline std::vector<FurnitureKind> furniture_for(const std::string& type) {
     return builder.take();
 }
 
+/// Redraws a home's materials in the plain finish of most real apartments (and of
+/// Structured3D's photoreal renders), which generate_home's palette rarely gives: white or
+/// light-grey matte paint, white ceilings, painted doors (white, grey or the wall's colour),
+/// light wood, pale tile or grey stone-like floors (tile in wet rooms). Lamps are kept.
+/// Deterministic in `seed`; the layout, doors, windows and lights are untouched.
+inline void apply_plain_finish(Scene& scene, std::uint64_t seed) {
+    using synth_detail::jitter;
+    SynthRng rng(seed * 0xD1B54A32D192ED03ull + 0xF1A7);
+    const std::vector<Eigen::Vector3f> whites{
+        {0.95f, 0.95f, 0.94f}, {0.92f, 0.91f, 0.88f}, {0.86f, 0.87f, 0.88f}, {0.80f, 0.80f, 0.80f}};
+    const std::vector<Eigen::Vector3f> light_woods{
+        {0.78f, 0.64f, 0.48f}, {0.70f, 0.58f, 0.45f}, {0.84f, 0.76f, 0.62f}, {0.62f, 0.52f, 0.42f}};
+    const std::vector<Eigen::Vector3f> pale_tiles{
+        {0.86f, 0.86f, 0.85f}, {0.74f, 0.74f, 0.74f}, {0.82f, 0.79f, 0.72f}, {0.60f, 0.61f, 0.62f}};
+    const auto paint = [&](const Eigen::Vector3f& colour) {
+        Material m;
+        m.kind = "paint";
+        m.albedo = m.albedo_secondary = jitter(rng, colour, 0.02f);
+        m.pattern_scale_m = 1.0f;
+        m.roughness = float(rng.uniform(0.8, 1.0));
+        return m;
+    };
+    const auto patterned = [&](const char* kind, const Eigen::Vector3f& colour, double lo,
+                               double hi) {
+        Material m;
+        m.kind = kind;
+        m.albedo = jitter(rng, colour, 0.03f);
+        m.albedo_secondary = jitter(rng, m.albedo * 0.93f, 0.02f);
+        m.pattern_scale_m = float(rng.uniform(lo, hi));
+        m.roughness = float(rng.uniform(0.3, 0.7));
+        return m;
+    };
+    Appearance& look = scene.appearance;
+    look.present = true;
+    look.wall_default = paint(rng.pick(whites));
+    look.ceiling_default = paint({0.95f, 0.95f, 0.94f});
+    look.ceiling_default.kind = "plaster";
+    const double door = rng.unit();
+    look.door = door < 0.6   ? paint({0.94f, 0.94f, 0.92f})
+                : door < 0.8 ? paint(look.wall_default.albedo)
+                             : paint({0.55f, 0.55f, 0.56f});
+    const bool one_floor = rng.chance(0.5); // one floor through the dry rooms
+    const Material home_floor = patterned("wood", rng.pick(light_woods), 0.12, 0.25);
+    look.floor_default = home_floor;
+    look.rooms.clear();
+    for (int r = 0; r < int(scene.rooms.size()); ++r) {
+        const std::string& type = scene.rooms[std::size_t(r)].type;
+        RoomAppearance ra;
+        ra.room_id = scene.rooms[std::size_t(r)].id;
+        ra.wall = rng.chance(0.8) ? look.wall_default : paint(rng.pick(whites));
+        ra.ceiling = look.ceiling_default;
+        if (type == "bathroom" || type == "kitchen")
+            ra.floor = patterned("tile", rng.pick(pale_tiles), 0.3, 0.8);
+        else if (one_floor)
+            ra.floor = home_floor;
+        else
+            ra.floor = rng.chance(0.7) ? patterned("wood", rng.pick(light_woods), 0.12, 0.25)
+                                       : patterned("tile", rng.pick(pale_tiles), 0.4, 0.9);
+        look.rooms.push_back(ra);
+    }
+}
+
 } // namespace spvloc::scene
