@@ -18,13 +18,14 @@
 
 namespace spvloc::testing {
 
-/// The EXIF focal-length tags of a test photo; absent ones are not written.
+/// The EXIF tags of a test photo; absent ones are not written.
 struct ExifTags {
     std::optional<std::uint16_t> focal_35mm = std::nullopt;        ///< FocalLengthIn35mmFilm, mm
     std::optional<double> focal_mm = std::nullopt;                 ///< FocalLength
     std::optional<double> focal_plane_x_resolution = std::nullopt; ///< pixels per unit
     std::optional<std::uint16_t> focal_plane_unit = std::nullopt;  ///< 2 inch, 3 cm
     std::optional<std::uint32_t> pixel_x_dimension = std::nullopt; ///< PixelXDimension
+    std::optional<std::uint16_t> orientation = std::nullopt;       ///< Orientation (IFD0)
 };
 
 /// Writes `image` as a JPEG at `path` with an EXIF segment holding `tags`.
@@ -40,14 +41,15 @@ inline void write_jpeg_with_exif(const std::filesystem::path& path, const io::Im
     const ExifByteOrder order = EXIF_BYTE_ORDER_INTEL;
     exif_data_set_byte_order(data, order);
     ExifMem* mem = exif_mem_new_default();
-    const auto add = [&](ExifTag tag, ExifFormat format, unsigned size) {
+    const auto add = [&](ExifTag tag, ExifFormat format, unsigned size,
+                         ExifIfd ifd = EXIF_IFD_EXIF) {
         ExifEntry* e = exif_entry_new_mem(mem);
         e->data = static_cast<unsigned char*>(exif_mem_alloc(mem, size));
         e->size = size;
         e->tag = tag;
         e->format = format;
         e->components = 1;
-        exif_content_add_entry(data->ifd[EXIF_IFD_EXIF], e);
+        exif_content_add_entry(data->ifd[ifd], e);
         exif_entry_unref(e);
         return e->data;
     };
@@ -69,6 +71,9 @@ inline void write_jpeg_with_exif(const std::filesystem::path& path, const io::Im
     if (tags.pixel_x_dimension)
         exif_set_long(add(EXIF_TAG_PIXEL_X_DIMENSION, EXIF_FORMAT_LONG, 4), order,
                       *tags.pixel_x_dimension);
+    if (tags.orientation)
+        exif_set_short(add(EXIF_TAG_ORIENTATION, EXIF_FORMAT_SHORT, 2, EXIF_IFD_0), order,
+                       *tags.orientation);
     unsigned char* segment = nullptr;
     unsigned int length = 0;
     exif_data_save_data(data, &segment, &length); // starts with "Exif\0\0"

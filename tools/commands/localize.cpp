@@ -346,7 +346,7 @@ int run(const Args& args) {
         // Reads, localizes and reports photo i.
         const auto localize_one = [&](std::size_t i) {
             const QueryImage& q = images[i];
-            const spvloc::io::Image img = spvloc::io::read_image_rgb(q.path);
+            const spvloc::io::Image img = spvloc::io::read_photo_rgb(q.path);
             const auto [fov, fov_source] = photo_fov(q, fov_deg, img);
             const auto camera = spvloc::geometry::PinholeCamera::from_fov(spvloc::deg_to_rad(fov),
                                                                           img.width, img.height);

@@ -1,8 +1,8 @@
 // SPDX-License-Identifier: Apache-2.0
-/// @file A photo's horizontal field of view from its EXIF data, through Debian's libexif (link
-/// spvloc::image_io): `FocalLengthIn35mmFilm` (the 35 mm equivalent, defined on the diagonal),
-/// else `FocalLength` with the sensor's `FocalPlaneXResolution` and its unit. The FoV is over the
-/// stored pixel width, the image as stb decodes it (EXIF orientation is not applied to either).
+/// @file A photo as its camera meant it, through Debian's libexif (link spvloc::image_io): the
+/// EXIF orientation (phones store portrait photos as landscape pixels plus a tag) and the
+/// horizontal field of view from `FocalLengthIn35mmFilm` (the 35 mm equivalent, defined on the
+/// diagonal), else `FocalLength` with the sensor's `FocalPlaneXResolution` and its unit.
 #pragma once
 
 #include <cmath>
@@ -13,6 +13,7 @@
 #include <string>
 
 #include <spvloc/core/units.hpp>
+#include <spvloc/io/image.hpp>
 
 namespace spvloc::io {
 
@@ -25,14 +26,90 @@ struct ExifFov {
     std::string source; ///< e.g. "EXIF FocalLengthIn35mmFilm 26 mm"
 };
 
-/// The horizontal FoV of a width × height photo from the EXIF data of the file at `path`, or
-/// nothing when the file has no EXIF (PNG, stripped JPEG) or no usable focal length.
+namespace exif_detail {
+using Data = std::unique_ptr<ExifData, decltype(&exif_data_unref)>;
+
+/// The file's EXIF data, null when it has none (PNG, stripped JPEG, missing file).
+inline Data load(const std::string& path) {
+    return Data(exif_data_new_from_file(path.c_str()), &exif_data_unref);
+}
+
+/// The Orientation tag (IFD0) of loaded EXIF data: 1..8, 1 when absent or invalid.
+inline int orientation(const Data& data) {
+    if (!data)
+        return 1;
+    const ExifEntry* e = exif_content_get_entry(data->ifd[EXIF_IFD_0], EXIF_TAG_ORIENTATION);
+    if (!e || e->format != EXIF_FORMAT_SHORT || e->components < 1 || !e->data)
+        return 1;
+    const int value = exif_get_short(e->data, exif_data_get_byte_order(data.get()));
+    return value >= 1 && value <= 8 ? value : 1;
+}
+} // namespace exif_detail
+
+/// The EXIF orientation of the file at `path` (TIFF tag 274): 1 upright, 2 mirrored, 3 turned
+/// 180°, 4 flipped, 5 transposed, 6 to be turned 90° clockwise, 7 transversed, 8 to be turned
+/// 90° anticlockwise; 1 when the file has no (valid) tag.
+[[nodiscard]] inline int exif_orientation(const std::string& path) {
+    return exif_detail::orientation(exif_detail::load(path));
+}
+
+/// The upright image of `stored` pixels with EXIF orientation `orientation` (1..8; others are
+/// taken as 1). Orientations 5..8 swap width and height.
+[[nodiscard]] inline Image apply_orientation(const Image& stored, int orientation) {
+    if (orientation < 2 || orientation > 8)
+        return stored;
+    const int w = stored.width, h = stored.height, c = stored.channels;
+    const bool swap = orientation >= 5;
+    Image out = make_image(swap ? h : w, swap ? w : h, c);
+    for (int y = 0; y < out.height; ++y)
+        for (int x = 0; x < out.width; ++x) {
+            int sx = x, sy = y; // orientation 1
+            switch (orientation) {
+            case 2:
+                sx = w - 1 - x;
+                break;
+            case 3:
+                sx = w - 1 - x, sy = h - 1 - y;
+                break;
+            case 4:
+                sy = h - 1 - y;
+                break;
+            case 5:
+                sx = y, sy = x;
+                break;
+            case 6:
+                sx = y, sy = h - 1 - x;
+                break;
+            case 7:
+                sx = w - 1 - y, sy = h - 1 - x;
+                break;
+            case 8:
+                sx = w - 1 - y, sy = x;
+                break;
+            }
+            const std::size_t from = (std::size_t(sy) * std::size_t(w) + std::size_t(sx)) * c;
+            const std::size_t to = (std::size_t(y) * std::size_t(out.width) + std::size_t(x)) * c;
+            std::copy_n(stored.pixels.begin() + std::ptrdiff_t(from), c,
+                        out.pixels.begin() + std::ptrdiff_t(to));
+        }
+    return out;
+}
+
+/// A photo as it is meant to be seen: read_image_rgb turned upright by its EXIF orientation.
+/// Throws what read_image_rgb throws.
+[[nodiscard]] inline Image read_photo_rgb(const std::string& path) {
+    return apply_orientation(read_image_rgb(path), exif_orientation(path));
+}
+
+/// The horizontal FoV of the upright photo at `path` (width × height as read_photo_rgb gives
+/// it) from its EXIF data, or nothing when the file has no EXIF (PNG, stripped JPEG) or no
+/// usable focal length. The sensor's resolution tags count along the stored rows, which an
+/// orientation of 5..8 turns into the photo's columns.
 [[nodiscard]] inline std::optional<ExifFov> exif_horizontal_fov(const std::string& path, int width,
                                                                 int height) {
     if (width <= 0 || height <= 0)
         return std::nullopt;
-    const std::unique_ptr<ExifData, decltype(&exif_data_unref)> data(
-        exif_data_new_from_file(path.c_str()), &exif_data_unref);
+    const exif_detail::Data data = exif_detail::load(path);
     if (!data)
         return std::nullopt;
     const ExifByteOrder order = exif_data_get_byte_order(data.get());
@@ -65,7 +142,8 @@ struct ExifFov {
     double unit_mm = 25.4;
     if (const ExifEntry* u = entry(EXIF_TAG_FOCAL_PLANE_RESOLUTION_UNIT, EXIF_FORMAT_SHORT))
         unit_mm = exif_get_short(u->data, order) == 3 ? 10.0 : 25.4;
-    double written_width = width;
+    const int stored_width = exif_detail::orientation(data) >= 5 ? height : width;
+    double written_width = stored_width;
     if (const ExifEntry* w32 = entry(EXIF_TAG_PIXEL_X_DIMENSION, EXIF_FORMAT_LONG))
         written_width = exif_get_long(w32->data, order);
     else if (const ExifEntry* w16 = entry(EXIF_TAG_PIXEL_X_DIMENSION, EXIF_FORMAT_SHORT))
@@ -73,7 +151,7 @@ struct ExifFov {
     const double focal_mm = rational(focal), px_per_mm = rational(resolution) / unit_mm;
     if (!(focal_mm > 0.0 && px_per_mm > 0.0 && written_width > 0.0))
         return std::nullopt;
-    const double focal_px = focal_mm * px_per_mm * (width / written_width);
+    const double focal_px = focal_mm * px_per_mm * (stored_width / written_width);
     char text[96];
     std::snprintf(text, sizeof text, "EXIF FocalLength %.2f mm, FocalPlaneXResolution %.1f px/mm",
                   focal_mm, px_per_mm);
