@@ -11,6 +11,7 @@
 #include <spvloc/core/error.hpp>
 #include <spvloc/io/safetensors.hpp>
 #include <spvloc/localize/localizer.hpp>
+#include <spvloc/localize/panorama.hpp>
 #include <spvloc/localize/reference_set.hpp>
 #include <spvloc/nn/config.hpp>
 
@@ -116,6 +117,21 @@ inline const std::set<std::string> ranking_options{
         throw usage_error("--candidate-spacing must be a distance in metres >= 0");
     if (o.verify_weight < 0.0)
         throw usage_error("--verify-weight must be >= 0");
+    return o;
+}
+
+/// Panorama options shared by localize and eval (names of the flags) and their --help.
+inline const std::set<std::string> panorama_options{"views"};
+inline const std::vector<OptionHelp> panorama_help{
+    {"--views N", "panorama queries: perspective crops per panorama, localized jointly "
+                  "(default 8, FoV 90 each)"}};
+
+/// The PanoramaOptions of --views N, each view localized with `view_options`.
+[[nodiscard]] inline localize::PanoramaOptions
+panorama_from_args(const Args& args, const localize::LocalizeOptions& view_options) {
+    localize::PanoramaOptions o;
+    o.views = int(args.integer("views", o.views, 1, 36));
+    o.view_options = view_options;
     return o;
 }
 

@@ -6,6 +6,7 @@
 #include <spvloc/localize/evaluation.hpp>
 #include <spvloc/localize/grid.hpp>
 #include <spvloc/localize/localizer.hpp>
+#include <spvloc/localize/panorama.hpp>
 #include <spvloc/localize/preprocess.hpp>
 #include <spvloc/localize/reference_set.hpp>
 #include <spvloc/localize/testset.hpp>

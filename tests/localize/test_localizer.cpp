@@ -496,6 +496,9 @@ TEST_CASE("CLI fixtures: weights, a home, a home without floors and query photos
     std::ofstream(dir / "fields.txt") << "query.png\tfov=90\tgt=1,1,1.4,30\n"
                                       << "# a comment\nqueries/a.png\tfov=75\n";
     std::ofstream(dir / "bad_field.txt") << "query.png\tfocal=24\n";
+    // An equirectangular panorama (2:1) at the same place.
+    io::write_image((dir / "pano.png").string(),
+                    render::PhotoRenderer(home.scene).panorama(at, 256, 128));
     // A phone-like JPEG whose FoV comes from its EXIF (26 mm equivalent).
     testing::write_jpeg_with_exif(dir / "exif.jpg", photo(home, at, 128), {.focal_35mm = 26});
     scene::SceneBuilder b;

@@ -31,6 +31,12 @@ if(SPVLOC_BUILD_TOOLS)
     "fov_out_of_range|--fov 180.0+ must lie in \\(0, 180\\)|--cache^${loc_cli}/cache_a.safetensors^--model^${loc_cli}/mini_a.safetensors^--image^${loc_cli}/query.png^--fov^180"
     "cache_other_model|error: reference cache .*does not match: model fingerprint|--cache^${loc_cli}/cache_a.safetensors^--model^${loc_cli}/mini_b.safetensors^--image^${loc_cli}/query.png^--fov^90"
     "scene_and_cache|give exactly one of --scene SCENE or --cache CACHE|--model^${loc_cli}/mini_a.safetensors^--image^${loc_cli}/query.png^--fov^90"
+    "panorama_json|\"panorama\": true,.*\"heading_deg\":.*\"candidates\": ..*\"support\":.*\"agreeing_views\":.*\"error\":|--cache^${loc_cli}/cache_a.safetensors^--model^${loc_cli}/mini_a.safetensors^--image^${loc_cli}/pano.png^--panorama^--json^--gt^1,1,1.4,30"
+    "panorama_viz|wrote .*pano_viz.png .view [0-9]+ of the panorama.|--scene^${loc_cli}/home^--model^${loc_cli}/mini_a.safetensors^--image^${loc_cli}/pano.png^--panorama^--views^4^--viz^${loc_cli}/pano_viz.png"
+    "panorama_with_fov|an equirectangular panorama has no --fov|--cache^${loc_cli}/cache_a.safetensors^--model^${loc_cli}/mini_a.safetensors^--image^${loc_cli}/pano.png^--panorama^--fov^90"
+    "views_without_panorama|--views N cuts panoramas: it needs --panorama|--cache^${loc_cli}/cache_a.safetensors^--model^${loc_cli}/mini_a.safetensors^--image^${loc_cli}/query.png^--fov^90^--views^4"
+    "wide_fov_panorama|pano.png: a 2:1 image with a FoV of 179 deg looks like an equirectangular panorama|--cache^${loc_cli}/cache_a.safetensors^--model^${loc_cli}/mini_a.safetensors^--image^${loc_cli}/pano.png^--fov^179"
+    "panorama_not_2to1|query.png.*twice as wide as high, got 128x128|--cache^${loc_cli}/cache_a.safetensors^--model^${loc_cli}/mini_a.safetensors^--image^${loc_cli}/query.png^--panorama"
     "prepare_no_floor|error: .*no room with a floor|prepare^${loc_cli}/no_floor^--model^${loc_cli}/mini_a.safetensors^--out^${loc_cli}/nf.safetensors")
   foreach(case IN LISTS loc_cases)
     string(REPLACE "|" ";" parts "${case}")

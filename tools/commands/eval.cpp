@@ -35,9 +35,9 @@ namespace loc = spvloc::localize;
 template <spvloc::nn::NetworkConfig Config> class NetworkBackend {
   public:
     NetworkBackend(const spvloc::io::SafeTensors& weights, const loc::GridSpec& grid,
-                   const loc::LocalizeOptions& options)
+                   const loc::LocalizeOptions& options, const loc::PanoramaOptions& panorama)
         : weights_(&weights), fingerprint_(loc::model_fingerprint(weights)), grid_(grid),
-          options_(options), encoder_(weights) {}
+          options_(options), panorama_(panorama), encoder_(weights) {}
 
     std::vector<Eigen::Vector3d> prepare(const fs::path& folder) {
         localizer_.reset();
@@ -55,6 +55,17 @@ template <spvloc::nn::NetworkConfig Config> class NetworkBackend {
     }
 
     loc::RankedEstimates localize(const spvloc::io::Image& image, double fov_rad) {
+        if (fov_rad >= spvloc::deg_to_rad(loc::panorama_fov_deg)) { // a panorama query
+            const loc::PanoramaResult p = loc::localize_panorama(*localizer_, image, panorama_);
+            loc::RankedEstimates answer;
+            for (const loc::PanoramaHypothesis& h : p.hypotheses) {
+                answer.poses.push_back(h.pose());
+                loc::EstimateSignals s;
+                s.score = h.support;
+                answer.signals.push_back(s);
+            }
+            return answer;
+        }
         const loc::LocalizeResult r = localizer_->localize(image, fov_rad, options_);
         loc::RankedEstimates answer{r.ranked_poses()};
         for (std::size_t i : r.ranking()) {
@@ -79,6 +90,7 @@ template <spvloc::nn::NetworkConfig Config> class NetworkBackend {
     std::string fingerprint_;
     loc::GridSpec grid_;
     loc::LocalizeOptions options_;
+    loc::PanoramaOptions panorama_;
     spvloc::nn::SpvlocNetwork<Config> encoder_; ///< encodes the reference panoramas
     std::optional<spvloc::scene::Scene> scene_;
     std::unique_ptr<spvloc::render::SceneRenderer> renderer_;
@@ -89,8 +101,9 @@ template <spvloc::nn::NetworkConfig Config> class NetworkBackend {
 template <spvloc::nn::NetworkConfig Config>
 loc::EvaluationReport evaluate(const loc::TestSet& set, const spvloc::io::SafeTensors& weights,
                                const loc::GridSpec& grid, const loc::LocalizeOptions& options,
+                               const loc::PanoramaOptions& panorama,
                                const loc::EvaluationOptions& eval_options) {
-    NetworkBackend<Config> backend(weights, grid, options);
+    NetworkBackend<Config> backend(weights, grid, options, panorama);
     return loc::evaluate_test_set(set, backend, eval_options);
 }
 
@@ -128,10 +141,12 @@ int run(const Args& args) {
                                   "limit",   "fit-confidence", "reliability", "help"};
     allowed.insert(spvloc::cli::grid_options.begin(), spvloc::cli::grid_options.end());
     allowed.insert(spvloc::cli::ranking_options.begin(), spvloc::cli::ranking_options.end());
+    allowed.insert(spvloc::cli::panorama_options.begin(), spvloc::cli::panorama_options.end());
     args.allow_only(allowed);
     const loc::GridSpec grid = spvloc::cli::grid_from_args(args);
     loc::LocalizeOptions options = spvloc::cli::ranking_from_args(args);
     options.viewport_box = false;
+    const loc::PanoramaOptions panorama = spvloc::cli::panorama_from_args(args, options);
     spvloc::cli::apply_threads(args);
     const long limit = args.integer("limit", 0);
     if (limit < 0)
@@ -168,7 +183,7 @@ int run(const Args& args) {
                  options.verify_weight);
     const loc::EvaluationReport report =
         spvloc::cli::with_architecture(weights, [&]<class Config>() {
-            return evaluate<Config>(set, weights, grid, options, eval_options);
+            return evaluate<Config>(set, weights, grid, options, panorama, eval_options);
         });
     std::printf("%s", loc::format_report(report).c_str());
     if (args.has("json")) {
@@ -192,8 +207,8 @@ const spvloc::cli::Registrar registrar{
     {"eval --testset DIR --model M.safetensors [--grid global|rooms] [--grid-step M] "
      "[--height M] [--protocol recommended|paper] [--top N] [--refine K] "
      "[--refine-candidates M] [--candidate-spacing D] [--verify M] [--verify-weight W] "
-     "[--json OUT] [--reliability OUT.png] [--fit-confidence OUT.safetensors] [--threads N] "
-     "[--limit N]",
+     "[--views N] [--json OUT] [--reliability OUT.png] [--fit-confidence OUT.safetensors] "
+     "[--threads N] [--limit N]",
      "localize every query of a test set; recalls, medians, chance level, timing",
      {"help"},
      run,
@@ -202,6 +217,7 @@ const spvloc::cli::Registrar registrar{
            {"--model M.safetensors", "the network's weights"}},
           spvloc::cli::grid_help,
           spvloc::cli::ranking_help,
+          spvloc::cli::panorama_help,
           {{"--json OUT", "write the report as JSON: the tables, the room split, per-scene "
                           "results, a record per query and the confidence's calibration"},
            {"--reliability OUT.png", "draw the confidence's reliability diagram (needs a model "

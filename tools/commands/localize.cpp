@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <memory>
 #include <optional>
 #include <string>
@@ -124,10 +125,21 @@ std::vector<QueryImage> query_images(const Args& args) {
 /// length (io::exif_horizontal_fov, said on stderr); config_error naming the photo without any.
 std::pair<double, std::string> photo_fov(const QueryImage& q, const std::optional<double>& fov_deg,
                                          const spvloc::io::Image& img) {
-    if (q.fov_deg)
-        return {*q.fov_deg, "--list fov="};
-    if (fov_deg)
-        return {*fov_deg, "--fov"};
+    const auto given = [&]() -> std::optional<std::pair<double, std::string>> {
+        if (q.fov_deg)
+            return std::pair{*q.fov_deg, std::string("--list fov=")};
+        if (fov_deg)
+            return std::pair{*fov_deg, std::string("--fov")};
+        return std::nullopt;
+    }();
+    // A 2:1 image this wide is an equirectangular panorama, which no pinhole camera describes.
+    if (given && given->first >= 150.0 && loc::has_panorama_size(img.width, img.height))
+        throw usage_error(q.path + ": a 2:1 image with a FoV of " +
+                          std::to_string(int(given->first)) +
+                          " deg looks like an equirectangular panorama: localize it with "
+                          "--panorama (no --fov)");
+    if (given)
+        return *given;
     const auto exif = spvloc::io::exif_horizontal_fov(q.path, img.width, img.height);
     if (!exif)
         throw spvloc::config_error(
@@ -210,6 +222,71 @@ nlohmann::ordered_json result_json(const loc::LocalizeResult& r, double prepare_
     return j;
 }
 
+/// The --json object of a panorama query: its heading, the ranked hypotheses (poses of the
+/// panorama's centre view, their support and agreeing views, rooms), the error against `gt`
+/// and the timing.
+nlohmann::ordered_json panorama_json(const loc::PanoramaResult& r, double prepare_ms,
+                                     const spvloc::scene::Scene* scene,
+                                     const std::optional<spvloc::geometry::Pose>& gt) {
+    nlohmann::ordered_json j{{"panorama", true},
+                             {"views", r.views.size()},
+                             {"heading_deg", spvloc::rad_to_deg(r.best().heading_rad)},
+                             {"confidence", nullptr},
+                             {"candidates", nlohmann::ordered_json::array()}};
+    for (const loc::PanoramaHypothesis& h : r.hypotheses) {
+        const Eigen::Vector3d p = h.position_m;
+        const Eigen::Quaterniond q = h.pose().quaternion();
+        const int room = scene ? spvloc::scene::room_at(*scene, p.x(), p.y()) : -1;
+        nlohmann::ordered_json cj{{"position_m", {p.x(), p.y(), p.z()}},
+                                  {"quaternion_wxyz", {q.w(), q.x(), q.y(), q.z()}},
+                                  {"yaw_deg", spvloc::rad_to_deg(h.heading_rad)},
+                                  {"support", h.support},
+                                  {"agreeing_views", h.agreeing_views}};
+        cj["room"] = room < 0
+                         ? nlohmann::ordered_json(nullptr)
+                         : nlohmann::ordered_json{{"index", room},
+                                                  {"id", scene->rooms[std::size_t(room)].id},
+                                                  {"type", scene->rooms[std::size_t(room)].type}};
+        j["candidates"].push_back(cj);
+    }
+    if (gt) {
+        const auto e = spvloc::geometry::pose_error(r.best().pose(), *gt);
+        j["error"] = {{"translation_m", e.translation_m},
+                      {"translation_2d_m", e.translation_2d_m},
+                      {"rotation_deg", e.rotation_deg},
+                      {"yaw_deg", e.yaw_deg}};
+    }
+    nlohmann::ordered_json tj;
+    if (prepare_ms > 0)
+        tj["prepare"] = prepare_ms;
+    tj["total"] = r.total_ms;
+    j["timing_ms"] = tj;
+    return j;
+}
+
+/// The view of a panorama query that supports its best hypothesis most, as a photo result
+/// whose estimate is that hypothesis seen from the view (for the result picture).
+std::pair<std::size_t, loc::LocalizeResult> panorama_view_result(const loc::PanoramaResult& r,
+                                                                 const loc::PanoramaOptions& o) {
+    const loc::PanoramaHypothesis& best = r.best();
+    std::size_t view = 0;
+    double weight = -1.0;
+    for (const loc::PanoramaVote& v : r.votes)
+        if ((v.position_m - best.position_m).head<2>().norm() < o.cluster_m && v.weight > weight) {
+            weight = v.weight;
+            view = std::size_t(v.view);
+        }
+    loc::LocalizeResult res = r.views[view];
+    res.pose = spvloc::geometry::query_pose(best.position_m,
+                                            {best.heading_rad + r.view_yaw_rad[view], 0.0, 0.0});
+    res.confidence = std::numeric_limits<double>::quiet_NaN(); // the view's, not the panorama's
+    res.ambiguous = false;
+    loc::Candidate& chosen = res.candidates[std::size_t(res.chosen)];
+    chosen.pose = res.pose;
+    chosen.refinement.clear();
+    return {view, res};
+}
+
 void print_text(const std::string& image, const loc::LocalizeResult& r,
                 const loc::ReferenceSet& refs, const std::optional<spvloc::geometry::Pose>& gt) {
     const auto& p = r.pose;
@@ -240,11 +317,18 @@ void print_text(const std::string& image, const loc::LocalizeResult& r,
 }
 
 int run(const Args& args) {
-    std::set<std::string> allowed{"scene", "cache", "model", "image",   "images", "list",
-                                  "fov",   "json",  "viz",   "threads", "gt",     "help"};
+    std::set<std::string> allowed{"scene", "cache", "model",   "image", "images",   "list", "fov",
+                                  "json",  "viz",   "threads", "gt",    "panorama", "help"};
     allowed.insert(spvloc::cli::grid_options.begin(), spvloc::cli::grid_options.end());
     allowed.insert(spvloc::cli::ranking_options.begin(), spvloc::cli::ranking_options.end());
+    allowed.insert(spvloc::cli::panorama_options.begin(), spvloc::cli::panorama_options.end());
     args.allow_only(allowed);
+    const bool panorama = args.flag("panorama");
+    if (panorama && args.has("fov"))
+        throw usage_error("--panorama: an equirectangular panorama has no --fov (it sees all "
+                          "around)");
+    if (!panorama && args.has("views"))
+        throw usage_error("--views N cuts panoramas: it needs --panorama");
     if (!args.positional().empty())
         throw usage_error("unexpected argument '" + args.positional()[0] + "'");
     if (args.has("scene") == args.has("cache"))
@@ -258,6 +342,7 @@ int run(const Args& args) {
     const std::optional<double> fov_deg =
         args.has("fov") ? std::optional(checked_fov(args.number("fov"), "--fov")) : std::nullopt;
     loc::LocalizeOptions options = spvloc::cli::ranking_from_args(args);
+    const loc::PanoramaOptions panorama_options = spvloc::cli::panorama_from_args(args, options);
     const bool json = args.flag("json");
     const std::string viz = args.str("viz", "");
     options.viewport_mask = !viz.empty();
@@ -347,10 +432,64 @@ int run(const Args& args) {
         const auto localize_one = [&](std::size_t i) {
             const QueryImage& q = images[i];
             const spvloc::io::Image img = spvloc::io::read_photo_rgb(q.path);
+            const auto truth = q.gt ? q.gt : gt;
+            if (panorama) {
+                if (q.fov_deg)
+                    throw usage_error(q.path + ": a panorama has no fov= (it sees all around)");
+                loc::check_panorama_size(img.width, img.height, q.path);
+                const loc::PanoramaResult res =
+                    loc::localize_panorama(localizer, img, panorama_options);
+                nlohmann::ordered_json j =
+                    panorama_json(res, i == 0 ? prepare_ms : 0.0, scene.get(), truth);
+                if (json) {
+                    if (batch) {
+                        nlohmann::ordered_json line{{"image", q.path}};
+                        line.update(j);
+                        j = line;
+                    }
+                    std::printf("%s\n", j.dump(batch ? -1 : 2).c_str());
+                } else {
+                    const loc::PanoramaHypothesis& h = res.best();
+                    std::printf("%s (panorama, %zu views)\n  position (%.3f, %.3f, %.3f) m  "
+                                "heading %.1f deg  support %.3f from %d views\n",
+                                q.path.c_str(), res.views.size(), h.position_m.x(),
+                                h.position_m.y(), h.position_m.z(),
+                                spvloc::rad_to_deg(h.heading_rad), h.support, h.agreeing_views);
+                    if (j.contains("error"))
+                        std::printf("  error vs ground truth: %.3f m (%.3f m in xy), yaw %.1f "
+                                    "deg\n",
+                                    j["error"]["translation_m"].get<double>(),
+                                    j["error"]["translation_2d_m"].get<double>(),
+                                    j["error"]["yaw_deg"].get<double>());
+                    std::printf("  timing: total %.1f ms\n", res.total_ms);
+                }
+                if (!viz.empty()) {
+                    const auto [view, shown] = panorama_view_result(res, panorama_options);
+                    const auto camera = spvloc::geometry::PinholeCamera::from_fov(
+                        spvloc::deg_to_rad(panorama_options.view_fov_deg),
+                        panorama_options.view_size_px, panorama_options.view_size_px);
+                    const spvloc::io::Image crop = spvloc::geometry::perspective_crop(
+                        img.view(),
+                        spvloc::geometry::query_pose(Eigen::Vector3d::Zero(),
+                                                     {res.view_yaw_rad[view], 0.0, 0.0}),
+                        camera);
+                    std::optional<spvloc::geometry::Pose> view_truth;
+                    if (truth)
+                        view_truth = spvloc::geometry::query_pose(
+                            truth->position_m(),
+                            {spvloc::geometry::yaw_rad(*truth) + res.view_yaw_rad[view], 0.0, 0.0});
+                    const std::string out = batch ? batch_picture(viz, images, i).string() : viz;
+                    spvloc::io::write_image(out, loc::result_picture({crop, camera, shown, refs,
+                                                                      *renderer, view_truth}));
+                    std::fprintf(stderr, "localize: wrote %s (view %zu of the panorama)\n",
+                                 out.c_str(), view + 1);
+                }
+                return;
+            }
+
             const auto [fov, fov_source] = photo_fov(q, fov_deg, img);
             const auto camera = spvloc::geometry::PinholeCamera::from_fov(spvloc::deg_to_rad(fov),
                                                                           img.width, img.height);
-            const auto truth = q.gt ? q.gt : gt;
             const auto res = localizer.localize(img, camera, options);
             if (json) {
                 nlohmann::ordered_json j{{"fov_deg", fov}, {"fov_source", fov_source}};
@@ -404,11 +543,12 @@ int run(const Args& args) {
 const spvloc::cli::Registrar registrar{
     "localize",
     {"localize (--scene SCENE | --cache CACHE) --model M (--image IMG | --images DIR | --list "
-     "FILE) [--fov DEG] [--protocol recommended|paper --top N --refine K --refine-candidates M "
+     "FILE) [--fov DEG | --panorama --views N] [--protocol recommended|paper --top N --refine K "
+     "--refine-candidates M "
      "--candidate-spacing D --verify M --verify-weight W --json --viz F.png|DIR --gt X,Y,Z,YAW_DEG "
      "--threads N --grid global|rooms --grid-step M --height M]",
      "6-DoF pose of a photo in a scene (JSON with --json; one result per image)",
-     {"json", "help"},
+     {"json", "panorama", "help"},
      run,
      spvloc::cli::joined(
          {{{"--scene SCENE", "the building model (Structured3D folder); references are prepared"},
@@ -420,7 +560,11 @@ const spvloc::cli::Registrar registrar{
            {"--list FILE", "the photos named by a file, one per line; tab-separated fov=DEG "
                            "and gt=X,Y,Z,YAW_DEG fields per photo"},
            {"--fov DEG", "full horizontal field of view in degrees (default: from the JPEG's "
-                         "EXIF focal length)"}},
+                         "EXIF focal length)"},
+           {"--panorama", "the images are upright equirectangular panoramas (2:1, any size "
+                          "and heading), localized as --views crops jointly; the JSON gives "
+                          "heading_deg and candidates with their support"}},
+          spvloc::cli::panorama_help,
           spvloc::cli::ranking_help,
           {{"--json", "print JSON (JSON Lines for several photos) instead of text"},
            {"--viz F.png|DIR", "draw the result picture (a folder with one per photo for "

@@ -85,11 +85,14 @@ const spvloc::cli::Registrar registrar{
     "testset",
     {"testset SCENE... --out DIR --fov DEG[,DEG...] [--pitch-range D] [--roll-range D] "
      "[--seed N] [--per-pano K] [--furniture full|empty|both] [--paper-roll] [--size S]",
-     "perspective test queries cropped from RGB panoramas, with testset.csv",
+     "perspective test queries cropped from RGB panoramas (or the panoramas turned), with "
+     "testset.csv",
      {"help", "paper-roll"},
      run,
      {{"--out DIR", "the test set folder to write"},
-      {"--fov DEG[,DEG...]", "full horizontal FoV of the crops; one set per FoV"},
+      {"--fov DEG[,DEG...]", "full horizontal FoV of the crops; one set per FoV; 360 gives "
+                             "panorama queries: each whole panorama turned to a random heading "
+                             "(with --pitch-range 0 --roll-range 0)"},
       {"--pitch-range D", "pitch drawn from [-D, D] degrees, integers (default 10)"},
       {"--roll-range D", "roll drawn from [-D, D] degrees, integers (default 10)"},
       {"--seed N", "draws of yaw, pitch and roll (default 0)"},

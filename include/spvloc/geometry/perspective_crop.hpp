@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <numbers>
 #include <span>
 #include <string>
 #include <vector>
@@ -124,6 +125,27 @@ inline void sample_equirect_bilinear(const ImageViewU8& image, double x, double 
 [[nodiscard]] inline ImageU8 perspective_crop(const ImageViewU8& equirect, const Pose& pose,
                                               double hfov_rad, int height, int width) {
     return perspective_crop(equirect, pose, PinholeCamera::from_fov(hfov_rad, width, height));
+}
+
+/// The equirectangular image `pano` turned so that its centre column looks `yaw_rad` further
+/// (positive towards +x, as query yaws): column c of the result shows what column
+/// c + yaw/2π · width of `pano` shows. Same size; bilinear between columns.
+[[nodiscard]] inline ImageU8 turn_equirect(const ImageViewU8& pano, double yaw_rad) {
+    pano.validate("panorama");
+    ImageU8 out{pano.width, pano.height, pano.channels, {}};
+    out.pixels.resize(pano.pixels.size());
+    const double shift = yaw_rad / (2.0 * std::numbers::pi) * pano.width;
+    std::vector<float> value(std::size_t(pano.channels));
+    for (int r = 0; r < pano.height; ++r)
+        for (int c = 0; c < pano.width; ++c) {
+            sample_equirect_bilinear(pano, c + shift, r, value.data());
+            for (int k = 0; k < pano.channels; ++k)
+                out.pixels[(std::size_t(r) * std::size_t(pano.width) + std::size_t(c)) *
+                               std::size_t(pano.channels) +
+                           std::size_t(k)] =
+                    std::uint8_t(std::lround(std::clamp(value[std::size_t(k)], 0.0f, 255.0f)));
+        }
+    return out;
 }
 
 } // namespace spvloc::geometry

@@ -61,7 +61,8 @@ struct RankedEstimates {
 /// (grid, reference panoramas, features) and returns its reference positions (world metres,
 /// the chance level draws from them); `localize(image, fov_rad)` returns the ranked
 /// world_from_camera estimates (best first, OpenCV axes, metres) of one query in the current
-/// scene, given its full horizontal FoV in radians, as poses or RankedEstimates; `room_at(x_m,
+/// scene, given its full horizontal FoV in radians (2π: an equirectangular panorama, whose
+/// estimate is the pose of its centre view), as poses or RankedEstimates; `room_at(x_m,
 /// y_m)` is the index of the current scene's room whose floor holds that point, or -1
 /// (scene::room_at).
 template <class B>
@@ -269,11 +270,15 @@ template <EvaluationBackend Backend>
             const TestQuery& q = set.queries[i];
             const std::filesystem::path image_path = set.image_path(i);
             const io::Image image = io::read_image_rgb(image_path.string());
-            if (image.width != set.image_size || image.height != set.image_size)
+            const bool panorama = q.fov_deg == panorama_fov_deg; // any size, twice as wide
+            if (panorama ? image.width != 2 * image.height
+                         : image.width != set.image_size || image.height != set.image_size)
                 throw config_error(
                     image_path.string() + ": query image is " + std::to_string(image.height) + "x" +
                     std::to_string(image.width) + ", the test set says " +
-                    std::to_string(set.image_size) + "x" + std::to_string(set.image_size));
+                    (panorama
+                         ? std::string("a 2:1 panorama")
+                         : std::to_string(set.image_size) + "x" + std::to_string(set.image_size)));
             const auto t1 = clock::now();
             RankedEstimates answer = backend.localize(image, deg_to_rad(q.fov_deg));
             localize_s += std::chrono::duration<double>(clock::now() - t1).count();

@@ -11,6 +11,8 @@
 ///   <path>/rgb_rawlight.png, <path>/camera_pose.txt   one folder per row
 /// `path` is
 /// `<scene>/2D_rendering/<pano>/perspective/<furniture>_<fov>_<pitch_range>_<roll_range>/<k>`
+/// (`.../panorama_query/<furniture>/<k>` for panorama queries, fov 360: the whole panorama
+/// turned to the row's yaw, without camera_pose.txt)
 /// (forward slashes, relative to the test-set folder), angles are integer degrees (fov may be
 /// fractional), x, y, z the panorama position in millimetres, and `scene` the scene folder
 /// relative to the test-set folder (or absolute).
@@ -140,11 +142,17 @@ inline double parse_field(const io::CsvRow& row, std::size_t column, bool intege
 
 } // namespace testset_detail
 
-/// Throws config_error unless the FoV lies in (0°, 180°), the range a pinhole camera covers.
+/// The FoV of a panorama query: the whole equirectangular image (2:1), turned to the row's
+/// yaw (its centre column looks that way), with pitch and roll 0.
+inline constexpr double panorama_fov_deg = 360.0;
+
+/// Throws config_error unless the FoV lies in (0°, 180°), the range a pinhole camera covers,
+/// or is panorama_fov_deg.
 inline void check_fov_deg(double fov_deg, const std::string& what) {
-    if (!(fov_deg > 0.0 && fov_deg < 180.0))
+    if (!(fov_deg > 0.0 && fov_deg < 180.0) && fov_deg != panorama_fov_deg)
         throw config_error(what + ": FoV " + testset_detail::number_text(fov_deg, 6) +
-                           " deg is out of range, it must lie in (0, 180) degrees");
+                           " deg is out of range, it must lie in (0, 180) degrees (or be 360 "
+                           "for panorama queries)");
 }
 
 /// The queries of a parsed testset.csv; `source` names the file in errors. Throws format_error
@@ -393,6 +401,11 @@ inline void validate(const TestSetOptions& o) {
         throw config_error("test set: at least one FoV is needed");
     for (double f : o.fov_deg)
         check_fov_deg(f, "test set");
+    const bool panoramas =
+        std::find(o.fov_deg.begin(), o.fov_deg.end(), panorama_fov_deg) != o.fov_deg.end();
+    if (panoramas && (o.fov_deg.size() != 1 || o.pitch_range_deg != 0 || o.roll_range_deg != 0))
+        throw config_error("test set: panorama queries (FoV 360) are upright and alone: no other "
+                           "FoV, pitch and roll ranges 0");
     if (o.pitch_range_deg < 0 || o.pitch_range_deg > 89 || o.roll_range_deg < 0 ||
         o.roll_range_deg > 180)
         throw config_error("test set: pitch range must lie in [0, 89] and roll range in "
@@ -431,8 +444,9 @@ inline TestSetSummary generate_test_set(std::span<const std::filesystem::path> s
     if (ec)
         throw io_error(out.string() + ": cannot create folder: " + ec.message());
     const double min_fov_deg = *std::min_element(options.fov_deg.begin(), options.fov_deg.end());
+    const bool panoramas = min_fov_deg == panorama_fov_deg;
     const geometry::PinholeCamera check_camera = geometry::PinholeCamera::from_fov(
-        deg_to_rad(min_fov_deg), options.image_size, options.image_size);
+        deg_to_rad(panoramas ? 90.0 : min_fov_deg), options.image_size, options.image_size);
     std::vector<std::string> furniture_levels;
     if (options.furniture != FurnitureLevel::empty)
         furniture_levels.push_back("full");
@@ -492,6 +506,11 @@ inline TestSetSummary generate_test_set(std::span<const std::filesystem::path> s
                               rng.integer(-options.roll_range_deg, options.roll_range_deg)};
                     const geometry::YawPitchRoll ypr{deg_to_rad(angles[0]), deg_to_rad(angles[1]),
                                                      deg_to_rad(angles[2])};
+                    if (panoramas) { // any heading: the panorama sees every way
+                        angles[0] = rng.integer(-180, 179);
+                        accepted = geometry::YawPitchRoll{deg_to_rad(angles[0]), 0.0, 0.0};
+                        break;
+                    }
                     const render::GBuffer view = renderer.perspective(
                         geometry::query_pose(pano.position_m, ypr, options.roll_axis),
                         check_camera);
@@ -518,24 +537,34 @@ inline TestSetSummary generate_test_set(std::span<const std::filesystem::path> s
                         q.roll_range_deg = options.roll_range_deg;
                         q.position_mm = pano.position_m * 1e3;
                         q.scene = scene_ref.generic_string();
-                        q.path = label + "/2D_rendering/" + pano.id + "/perspective/" + level +
-                                 "_" + testset_detail::fov_text(fov) + "_" +
-                                 std::to_string(options.pitch_range_deg) + "_" +
-                                 std::to_string(options.roll_range_deg) + "/" + std::to_string(k);
+                        q.path = label + "/2D_rendering/" + pano.id +
+                                 (panoramas ? "/panorama_query/" + level
+                                            : "/perspective/" + level + "_" +
+                                                  testset_detail::fov_text(fov) + "_" +
+                                                  std::to_string(options.pitch_range_deg) + "_" +
+                                                  std::to_string(options.roll_range_deg)) +
+                                 "/" + std::to_string(k);
                         const fs::path dir = out / fs::path(q.path);
                         fs::create_directories(dir, ec);
                         if (ec)
                             throw io_error(dir.string() +
                                            ": cannot create folder: " + ec.message());
-                        const double half = deg_to_rad(fov) / 2.0;
-                        io::write_image(
-                            (dir / "rgb_rawlight.png").string(),
-                            geometry::perspective_crop(rgb.view(), pose, deg_to_rad(fov),
-                                                       options.image_size, options.image_size));
-                        write_file_atomic(dir / "camera_pose.txt",
-                                          geometry::format_s3d_camera_pose(
-                                              geometry::s3d_camera_from_pose(pose, half, half)) +
-                                              "\n");
+                        if (panoramas) { // the whole panorama, turned to the heading
+                            io::write_image(
+                                (dir / "rgb_rawlight.png").string(),
+                                geometry::turn_equirect(rgb.view(), deg_to_rad(angles[0])));
+                        } else {
+                            const double half = deg_to_rad(fov) / 2.0;
+                            io::write_image(
+                                (dir / "rgb_rawlight.png").string(),
+                                geometry::perspective_crop(rgb.view(), pose, deg_to_rad(fov),
+                                                           options.image_size, options.image_size));
+                            write_file_atomic(
+                                dir / "camera_pose.txt",
+                                geometry::format_s3d_camera_pose(
+                                    geometry::s3d_camera_from_pose(pose, half, half)) +
+                                    "\n");
+                        }
                         rows.push_back(std::move(q));
                     }
                 }
