@@ -299,11 +299,11 @@ void print_text(const std::string& image, const loc::LocalizeResult& r,
                 "refinement steps\n",
                 best.reference_index, refs.rooms[std::size_t(best.reference_index)], r.chosen + 1,
                 best.score, r.candidates.size(), r.refinement().size());
-    if (std::isfinite(r.confidence) || r.ambiguous)
-        std::printf("  confidence %s%s\n",
-                    std::isfinite(r.confidence) ? std::to_string(r.confidence).substr(0, 4).c_str()
-                                                : "unknown",
+    if (std::isfinite(r.confidence))
+        std::printf("  confidence %.2f%s\n", r.confidence,
                     r.ambiguous ? ", ambiguous: another place ranks almost as high" : "");
+    else if (r.ambiguous)
+        std::printf("  confidence unknown, ambiguous: another place ranks almost as high\n");
     if (gt) {
         const auto e = spvloc::geometry::pose_error(p, *gt);
         std::printf("  error vs ground truth: %.3f m (%.3f m in xy), yaw %.1f deg\n",
