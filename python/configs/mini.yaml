@@ -25,6 +25,7 @@ data:
   fov_focus_prob: 0.5         # half the queries at FoV 75-105°, the rest 45-135°
   fov_focus_deg: [75, 105]
   home_max_rooms: 16          # training homes of 1-16 rooms (the test homes: 1-10)
+  plain_finish_prob: 0.5      # half the homes in real apartments' plain finish (on since run 6's step 22,000)
   queries_per_home: 4         # 2 homes x 4 queries: wrong-room negatives between them
   val_testset: validation/testset_90_10_10  # scripts/make_testset.sh 40000000 validation
 train:
