@@ -161,6 +161,26 @@ fs::path batch_picture(const fs::path& dir, const std::vector<QueryImage>& image
     return dir / (shared ? stem + "-" + std::to_string(i + 1) + ".png" : stem + ".png");
 }
 
+/// The JSON of the room holding (x, y) of `p`: index, id and type; null outside every room
+/// or without the scene.
+nlohmann::ordered_json room_json(const spvloc::scene::Scene* scene, const Eigen::Vector3d& p) {
+    const int room = scene ? spvloc::scene::room_at(*scene, p.x(), p.y()) : -1;
+    if (room < 0)
+        return nullptr;
+    const auto& r = scene->rooms[std::size_t(room)];
+    return {{"index", room}, {"id", r.id}, {"type", r.type}};
+}
+
+/// The JSON of an estimate's error against a known pose.
+nlohmann::ordered_json error_json(const spvloc::geometry::Pose& estimate,
+                                  const spvloc::geometry::Pose& truth) {
+    const auto e = spvloc::geometry::pose_error(estimate, truth);
+    return {{"translation_m", e.translation_m},
+            {"translation_2d_m", e.translation_2d_m},
+            {"rotation_deg", e.rotation_deg},
+            {"yaw_deg", e.yaw_deg}};
+}
+
 /// The --json object of one result: confidence, ambiguity, the candidates (final estimate
 /// first) with their poses, angles, scores and rooms (null without the scene), the error
 /// against `gt` when given, and the timing.
@@ -191,21 +211,11 @@ nlohmann::ordered_json result_json(const loc::LocalizeResult& r, double prepare_
         if (c.verification >= 0.0f)
             cj["verification"] = c.verification;
         cj["confidence"] = loc::finite_or_null(c.confidence);
-        const int room = scene ? spvloc::scene::room_at(*scene, p.x(), p.y()) : -1;
-        cj["room"] = room < 0
-                         ? nlohmann::ordered_json(nullptr)
-                         : nlohmann::ordered_json{{"index", room},
-                                                  {"id", scene->rooms[std::size_t(room)].id},
-                                                  {"type", scene->rooms[std::size_t(room)].type}};
+        cj["room"] = room_json(scene, p);
         j["candidates"].push_back(cj);
     }
-    if (gt) {
-        const auto e = spvloc::geometry::pose_error(r.pose, *gt);
-        j["error"] = {{"translation_m", e.translation_m},
-                      {"translation_2d_m", e.translation_2d_m},
-                      {"rotation_deg", e.rotation_deg},
-                      {"yaw_deg", e.yaw_deg}};
-    }
+    if (gt)
+        j["error"] = error_json(r.pose, *gt);
     const auto& t = r.timing;
     nlohmann::ordered_json tj;
     if (prepare_ms > 0)
@@ -236,26 +246,16 @@ nlohmann::ordered_json panorama_json(const loc::PanoramaResult& r, double prepar
     for (const loc::PanoramaHypothesis& h : r.hypotheses) {
         const Eigen::Vector3d p = h.position_m;
         const Eigen::Quaterniond q = h.pose().quaternion();
-        const int room = scene ? spvloc::scene::room_at(*scene, p.x(), p.y()) : -1;
         nlohmann::ordered_json cj{{"position_m", {p.x(), p.y(), p.z()}},
                                   {"quaternion_wxyz", {q.w(), q.x(), q.y(), q.z()}},
                                   {"yaw_deg", spvloc::rad_to_deg(h.heading_rad)},
                                   {"support", h.support},
                                   {"agreeing_views", h.agreeing_views}};
-        cj["room"] = room < 0
-                         ? nlohmann::ordered_json(nullptr)
-                         : nlohmann::ordered_json{{"index", room},
-                                                  {"id", scene->rooms[std::size_t(room)].id},
-                                                  {"type", scene->rooms[std::size_t(room)].type}};
+        cj["room"] = room_json(scene, p);
         j["candidates"].push_back(cj);
     }
-    if (gt) {
-        const auto e = spvloc::geometry::pose_error(r.best().pose(), *gt);
-        j["error"] = {{"translation_m", e.translation_m},
-                      {"translation_2d_m", e.translation_2d_m},
-                      {"rotation_deg", e.rotation_deg},
-                      {"yaw_deg", e.yaw_deg}};
-    }
+    if (gt)
+        j["error"] = error_json(r.best().pose(), *gt);
     nlohmann::ordered_json tj;
     if (prepare_ms > 0)
         tj["prepare"] = prepare_ms;
@@ -439,9 +439,9 @@ int run(const Args& args) {
                 loc::check_panorama_size(img.width, img.height, q.path);
                 const loc::PanoramaResult res =
                     loc::localize_panorama(localizer, img, panorama_options);
-                nlohmann::ordered_json j =
-                    panorama_json(res, i == 0 ? prepare_ms : 0.0, scene.get(), truth);
                 if (json) {
+                    nlohmann::ordered_json j =
+                        panorama_json(res, i == 0 ? prepare_ms : 0.0, scene.get(), truth);
                     if (batch) {
                         nlohmann::ordered_json line{{"image", q.path}};
                         line.update(j);
@@ -455,12 +455,12 @@ int run(const Args& args) {
                                 q.path.c_str(), res.views.size(), h.position_m.x(),
                                 h.position_m.y(), h.position_m.z(),
                                 spvloc::rad_to_deg(h.heading_rad), h.support, h.agreeing_views);
-                    if (j.contains("error"))
+                    if (truth) {
+                        const auto e = spvloc::geometry::pose_error(h.pose(), *truth);
                         std::printf("  error vs ground truth: %.3f m (%.3f m in xy), yaw %.1f "
                                     "deg\n",
-                                    j["error"]["translation_m"].get<double>(),
-                                    j["error"]["translation_2d_m"].get<double>(),
-                                    j["error"]["yaw_deg"].get<double>());
+                                    e.translation_m, e.translation_2d_m, e.yaw_deg);
+                    }
                     std::printf("  timing: total %.1f ms\n", res.total_ms);
                 }
                 if (!viz.empty()) {
