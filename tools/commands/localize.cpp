@@ -428,6 +428,17 @@ int run(const Args& args) {
         }
         const loc::ReferenceSet& refs = cached ? *cached : prepared;
         loc::Localizer<Config> localizer(weights, refs, renderer.get());
+        // Prints one result as JSON: indented for one photo; in a batch one JSON Lines record,
+        // the photo's path first.
+        const auto print_json = [&](const std::string& path, const nlohmann::ordered_json& j) {
+            if (!batch) {
+                std::printf("%s\n", j.dump(2).c_str());
+                return;
+            }
+            nlohmann::ordered_json line{{"image", path}};
+            line.update(j);
+            std::printf("%s\n", line.dump().c_str());
+        };
         // Reads, localizes and reports photo i.
         const auto localize_one = [&](std::size_t i) {
             const QueryImage& q = images[i];
@@ -440,14 +451,8 @@ int run(const Args& args) {
                 const loc::PanoramaResult res =
                     loc::localize_panorama(localizer, img, panorama_options);
                 if (json) {
-                    nlohmann::ordered_json j =
-                        panorama_json(res, i == 0 ? prepare_ms : 0.0, scene.get(), truth);
-                    if (batch) {
-                        nlohmann::ordered_json line{{"image", q.path}};
-                        line.update(j);
-                        j = line;
-                    }
-                    std::printf("%s\n", j.dump(batch ? -1 : 2).c_str());
+                    print_json(q.path,
+                               panorama_json(res, i == 0 ? prepare_ms : 0.0, scene.get(), truth));
                 } else {
                     const loc::PanoramaHypothesis& h = res.best();
                     std::printf("%s (panorama, %zu views)\n  position (%.3f, %.3f, %.3f) m  "
@@ -494,12 +499,7 @@ int run(const Args& args) {
             if (json) {
                 nlohmann::ordered_json j{{"fov_deg", fov}, {"fov_source", fov_source}};
                 j.update(result_json(res, i == 0 ? prepare_ms : 0.0, scene.get(), truth));
-                if (batch) {
-                    nlohmann::ordered_json line{{"image", q.path}};
-                    line.update(j);
-                    j = line;
-                }
-                std::printf("%s\n", j.dump(batch ? -1 : 2).c_str());
+                print_json(q.path, j);
             } else {
                 print_text(q.path, res, refs, truth);
             }
