@@ -52,6 +52,16 @@ if(SPVLOC_BUILD_TOOLS)
     set_tests_properties(localize_cli_${name} PROPERTIES
       FIXTURES_REQUIRED "localize_cli_data;localize_cli_cache" PASS_REGULAR_EXPRESSION "${regex}")
   endforeach()
+  # A panorama test set (FoV 360, written by the doctest case) scored by spvloc eval.
+  add_test(NAME localize_cli_panorama_set COMMAND ${target} "--test-case=panorama test sets*")
+  set_tests_properties(localize_cli_panorama_set PROPERTIES FIXTURES_SETUP localize_panorama_set
+    RESOURCE_LOCK localize_cli_files)
+  add_test(NAME localize_cli_panorama_eval COMMAND ${spvloc_bin} eval
+           --testset ${SPVLOC_TEST_OUTPUT_DIR}/panorama_testset/set
+           --model ${loc_cli}/mini_a.safetensors --views 2 --protocol paper)
+  set_tests_properties(localize_cli_panorama_eval PROPERTIES
+    FIXTURES_REQUIRED "localize_cli_data;localize_panorama_set" RESOURCE_LOCK localize_cli_files
+    PASS_REGULAR_EXPRESSION "[0-9]+ queries in 1 scene.*\n6D .*\n2D ")
   # The module's own suite (test `localize`) runs the "CLI fixtures" case too and rewrites the
   # files while the CLI cases read them: never run them at the same time.
   list(TRANSFORM loc_cases REPLACE "^([^|]*)\\|.*" "localize_cli_\\1" OUTPUT_VARIABLE loc_case_tests)
