@@ -2,9 +2,9 @@
 /// @file One picture of a localization result: the query photo; the model's semantics rendered
 /// at the estimated pose blended over it; the chosen reference panorama with the predicted
 /// viewport box (drawn twice when it crosses the seam) and mask; and a floor plan with rooms
-/// and their names, doors, windows, every reference position coloured by its score, the
-/// estimate with its viewing direction, the other candidates numbered in ranking order, the
-/// ground truth when known, a scale bar, and the legend below it.
+/// and their names, doors, windows, open passages (gaps in the walls), every reference position
+/// coloured by its score, the estimate with its viewing direction, the other candidates
+/// numbered in ranking order, the ground truth when known, a scale bar, and the legend below it.
 #pragma once
 
 #include <algorithm>
@@ -206,13 +206,14 @@ inline void draw_floor_plan(Canvas& cv, const PictureInputs& in, int x0, int y0,
         return Eigen::Vector2d(ox + (p.x() - b.min_m.x()) * scale,
                                oy - (p.y() - b.min_m.y()) * scale);
     };
+    const Rgb floor_colour{236, 228, 212};
     // Floors (filled by a per-pixel point-in-room test), then their outlines as walls.
     for (int y = y0; y < y0 + h; ++y)
         for (int x = x0; x < x0 + w; ++x) {
             const double wx = (x + 0.5 - ox) / scale + b.min_m.x();
             const double wy = (oy - (y + 0.5)) / scale + b.min_m.y();
             if (scene::room_at(s, wx, wy) >= 0)
-                cv.blend(x, y, {236, 228, 212});
+                cv.blend(x, y, floor_colour);
         }
     for (int r = 0; r < int(s.rooms.size()); ++r)
         for (const auto& loop : floor_loops(s, r))
@@ -220,24 +221,33 @@ inline void draw_floor_plan(Canvas& cv, const PictureInputs& in, int x0, int y0,
                 const auto a = px(loop[i]), c = px(loop[(i + 1) % n]);
                 cv.line(a.x(), a.y(), c.x(), c.y(), {70, 70, 70}, 2.5);
             }
-    // Doors and windows: the longest horizontal extent of their polygon.
+    // Doors, windows and open passages: the longest horizontal extent of their outline.
+    const auto draw_extent = [&](const std::vector<Eigen::Vector3d>& loop, const Rgb& col,
+                                 double width) {
+        const auto pts = scene::loop_xy(loop);
+        Eigen::Vector2d a = pts.front(), c = pts.front();
+        double best = -1;
+        for (const auto& p : pts)
+            for (const auto& q : pts)
+                if ((p - q).squaredNorm() > best) {
+                    best = (p - q).squaredNorm();
+                    a = p;
+                    c = q;
+                }
+        const auto pa = px(a), pc = px(c);
+        cv.line(pa.x(), pa.y(), pc.x(), pc.y(), col, width);
+    };
+    // Open passages (wall holes that no door or window fills) are gaps in the walls.
+    for (const auto& poly : s.polygons)
+        for (std::size_t k = 0; k < poly.holes.size() && k < poly.hole_fill.size(); ++k)
+            if (poly.hole_fill[k] < 0 && !poly.holes[k].empty())
+                draw_extent(poly.holes[k], floor_colour, 3.5);
     for (const auto& op : s.openings)
-        for (int pi : op.polygon_indices) {
-            const auto pts = scene::loop_xy(s.polygons[std::size_t(pi)].outer);
-            Eigen::Vector2d a = pts.front(), c = pts.front();
-            double best = -1;
-            for (const auto& p : pts)
-                for (const auto& q : pts)
-                    if ((p - q).squaredNorm() > best) {
-                        best = (p - q).squaredNorm();
-                        a = p;
-                        c = q;
-                    }
-            const auto pa = px(a), pc = px(c);
-            const Rgb col = op.semantic == scene::SemanticClass::door ? render::semantic_palette[4]
-                                                                      : render::semantic_palette[5];
-            cv.line(pa.x(), pa.y(), pc.x(), pc.y(), col, 5.0);
-        }
+        for (int pi : op.polygon_indices)
+            draw_extent(s.polygons[std::size_t(pi)].outer,
+                        op.semantic == scene::SemanticClass::door ? render::semantic_palette[4]
+                                                                  : render::semantic_palette[5],
+                        5.0);
     // References coloured by score.
     const auto& sc = in.result.scores;
     const auto [lo, hi] = std::minmax_element(sc.begin(), sc.end());
