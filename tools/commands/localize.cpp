@@ -277,8 +277,7 @@ std::pair<std::size_t, loc::LocalizeResult> panorama_view_result(const loc::Pano
             view = std::size_t(v.view);
         }
     loc::LocalizeResult res = r.views[view];
-    res.pose = spvloc::geometry::query_pose(best.position_m,
-                                            {best.heading_rad + r.view_yaw_rad[view], 0.0, 0.0});
+    res.pose = loc::panorama_view_pose(best.pose(), r.view_yaw_rad[view]);
     res.confidence = std::numeric_limits<double>::quiet_NaN(); // the view's, not the panorama's
     res.ambiguous = false;
     loc::Candidate& chosen = res.candidates[std::size_t(res.chosen)];
@@ -470,19 +469,13 @@ int run(const Args& args) {
                 }
                 if (!viz.empty()) {
                     const auto [view, shown] = panorama_view_result(res, panorama_options);
-                    const auto camera = spvloc::geometry::PinholeCamera::from_fov(
-                        spvloc::deg_to_rad(panorama_options.view_fov_deg),
-                        panorama_options.view_size_px, panorama_options.view_size_px);
-                    const spvloc::io::Image crop = spvloc::geometry::perspective_crop(
-                        img.view(),
-                        spvloc::geometry::query_pose(Eigen::Vector3d::Zero(),
-                                                     {res.view_yaw_rad[view], 0.0, 0.0}),
-                        camera);
+                    const double offset = res.view_yaw_rad[view];
+                    const auto camera = loc::panorama_view_camera(panorama_options);
+                    const spvloc::io::Image crop =
+                        loc::panorama_view(img, offset, panorama_options);
                     std::optional<spvloc::geometry::Pose> view_truth;
                     if (truth)
-                        view_truth = spvloc::geometry::query_pose(
-                            truth->position_m(),
-                            {spvloc::geometry::yaw_rad(*truth) + res.view_yaw_rad[view], 0.0, 0.0});
+                        view_truth = loc::panorama_view_pose(*truth, offset);
                     const std::string out = batch ? batch_picture(viz, images, i).string() : viz;
                     spvloc::io::write_image(out, loc::result_picture({crop, camera, shown, refs,
                                                                       *renderer, view_truth}));

@@ -167,6 +167,28 @@ inline void check_panorama_size(int width, int height, const std::string& what) 
                            std::to_string(height) + "x" + std::to_string(width));
 }
 
+/// The camera of every crop of a panorama query: square, `view_fov_deg`, `view_size_px`.
+[[nodiscard]] inline geometry::PinholeCamera panorama_view_camera(const PanoramaOptions& o) {
+    return geometry::PinholeCamera::from_fov(deg_to_rad(o.view_fov_deg), o.view_size_px,
+                                             o.view_size_px);
+}
+
+/// The crop of `pano` at yaw offset `yaw_rad` from its centre column (pitch and roll 0).
+[[nodiscard]] inline geometry::ImageU8 panorama_view(const geometry::ImageU8& pano, double yaw_rad,
+                                                     const PanoramaOptions& o) {
+    return geometry::perspective_crop(
+        pano.view(), geometry::query_pose(Eigen::Vector3d::Zero(), {yaw_rad, 0.0, 0.0}),
+        panorama_view_camera(o));
+}
+
+/// The level pose of the crop at yaw offset `yaw_rad` of a panorama whose centre view has
+/// pose `centre`.
+[[nodiscard]] inline geometry::Pose panorama_view_pose(const geometry::Pose& centre,
+                                                       double yaw_rad) {
+    return geometry::query_pose(centre.position_m(),
+                                {geometry::yaw_rad(centre) + yaw_rad, 0.0, 0.0});
+}
+
 /// Localizes an upright equirectangular photo `pano` (width = 2 × height, ±1 %) with
 /// `localizer`. Throws config_error for bad options or a panorama of another aspect, and what
 /// Localizer::localize throws.
@@ -178,13 +200,11 @@ template <nn::NetworkConfig Config>
     panorama_detail::validate(o);
     check_panorama_size(pano.width, pano.height, "panorama");
     PanoramaResult res;
-    const geometry::PinholeCamera camera = geometry::PinholeCamera::from_fov(
-        deg_to_rad(o.view_fov_deg), o.view_size_px, o.view_size_px);
+    const geometry::PinholeCamera camera = panorama_view_camera(o);
     for (int k = 0; k < o.views; ++k) {
         const double offset = 2.0 * std::numbers::pi * k / o.views;
-        const geometry::ImageU8 view = geometry::perspective_crop(
-            pano.view(), geometry::query_pose(Eigen::Vector3d::Zero(), {offset, 0.0, 0.0}), camera);
-        LocalizeResult r = localizer.localize(view, camera, o.view_options);
+        LocalizeResult r =
+            localizer.localize(panorama_view(pano, offset, o), camera, o.view_options);
         for (const Candidate& c : r.candidates)
             res.votes.push_back(
                 {c.final_pose().position_m(),
