@@ -1,41 +1,23 @@
 // SPDX-License-Identifier: Apache-2.0
-/// @file Shared by `spvloc prepare`, `localize` and `eval`: the one place where a weight file's
-/// `architecture` metadata picks a compile-time network configuration (docs/networks.md), grid
-/// and ranking options, and reference preparation with progress on stderr.
+/// @file Shared by `spvloc prepare`, `localize` and `eval`: grid, ranking and panorama options,
+/// and the progress of reference preparation on stderr.
 #pragma once
 
+#include <algorithm>
 #include <cstdio>
-#include <filesystem>
+#include <set>
 #include <string>
+#include <vector>
 
 #include <spvloc/core/error.hpp>
-#include <spvloc/io/safetensors.hpp>
+#include <spvloc/localize/grid.hpp>
 #include <spvloc/localize/localizer.hpp>
 #include <spvloc/localize/panorama.hpp>
 #include <spvloc/localize/reference_set.hpp>
-#include <spvloc/nn/config.hpp>
 
 #include "cli.hpp"
 
 namespace spvloc::cli {
-
-/// Calls `fn.template operator()<Config>()` with the configuration named by the file's
-/// architecture metadata and returns its result. Throws config_error naming the file when the
-/// metadata is missing or names no shipped configuration.
-template <class Fn> decltype(auto) with_architecture(const io::SafeTensors& weights, Fn&& fn) {
-    const auto arch = weights.metadata("architecture");
-    if (!arch)
-        throw config_error(weights.path() +
-                           ": no 'architecture' metadata; expected paper, resnet18 or mini");
-    if (*arch == nn::PaperConfig::name)
-        return fn.template operator()<nn::PaperConfig>();
-    if (*arch == nn::ResNet18Config::name)
-        return fn.template operator()<nn::ResNet18Config>();
-    if (*arch == nn::MiniConfig::name)
-        return fn.template operator()<nn::MiniConfig>();
-    throw config_error(weights.path() + ": architecture '" + *arch +
-                       "' is not one of paper, resnet18, mini");
-}
 
 /// Grid options shared by prepare and localize (names of the grid flags).
 inline const std::set<std::string> grid_options{"grid", "grid-step", "height"};
@@ -96,17 +78,17 @@ inline const std::set<std::string> ranking_options{
 /// top N in the floor plane), --verify M (verify the best M of the top N by render-and-compare)
 /// and --verify-weight W (the verification's weight in the ranking score).
 [[nodiscard]] inline localize::LocalizeOptions ranking_from_args(const Args& args) {
-    const std::string protocol = args.str("protocol", "recommended");
-    if (protocol != "recommended" && protocol != "paper")
-        throw usage_error("--protocol must be 'recommended' or 'paper', got '" + protocol + "'");
-    localize::LocalizeOptions o =
-        protocol == "paper" ? localize::LocalizeOptions{} : localize::recommended_options();
-    o.top_n = int(args.integer("top", o.top_n, 1, max_top));
+    localize::LocalizeOptions o;
+    try {
+        o = localize::protocol_options(args.str("protocol", "recommended"), "--protocol");
+    } catch (const config_error& e) {
+        throw usage_error(e.what());
+    }
+    o = localize::with_top_n(o, int(args.integer("top", o.top_n, 1, max_top)));
     o.refine_iterations = int(args.integer("refine", o.refine_iterations, 0, max_refine));
     o.refine_candidates = int(args.integer("refine-candidates", o.refine_candidates));
     o.candidate_spacing_m = args.number("candidate-spacing", o.candidate_spacing_m);
-    o.verify_candidates =
-        int(args.integer("verify", std::min(o.verify_candidates, o.top_n), 0, o.top_n));
+    o.verify_candidates = int(args.integer("verify", o.verify_candidates, 0, o.top_n));
     o.verify_weight = args.number("verify-weight", o.verify_weight);
     if (o.refine_candidates < 1 || o.refine_candidates > o.top_n)
         throw usage_error("--refine-candidates must lie in [1, --top = " + std::to_string(o.top_n) +
@@ -135,27 +117,15 @@ panorama_from_args(const Args& args, const localize::LocalizeOptions& view_optio
     return o;
 }
 
-/// Renders and encodes the references of `scene` with network `net`, printing progress on
-/// stderr (a line per 10 % on a pipe, a carriage-return counter on a terminal).
-template <nn::NetworkConfig Config>
-[[nodiscard]] localize::ReferenceSet
-prepare_with_progress(const scene::Scene& scene, const render::SceneRenderer& renderer,
-                      nn::SpvlocNetwork<Config>& net, const localize::GridSpec& grid,
-                      const std::string& model_fp, const std::string& scene_path,
-                      localize::PrepareTiming* timing = nullptr) {
-    int last_decile = -1;
-    auto refs = localize::prepare(
-        scene, renderer, net, grid, model_fp,
-        [&](int done, int total) {
-            const int decile = done * 10 / total;
-            if (decile != last_decile || done == total)
-                std::fprintf(stderr, "prepare: %d/%d reference panoramas rendered and encoded\n",
-                             done, total);
-            last_decile = decile;
-        },
-        timing);
-    refs.scene_path = std::filesystem::absolute(scene_path).string();
-    return refs;
+/// Progress of reference preparation on stderr: a line per 10 % (and the last one).
+[[nodiscard]] inline localize::Progress prepare_progress() {
+    return [last_decile = -1](int done, int total) mutable {
+        const int decile = done * 10 / total;
+        if (decile != last_decile || done == total)
+            std::fprintf(stderr, "prepare: %d/%d reference panoramas rendered and encoded\n", done,
+                         total);
+        last_decile = decile;
+    };
 }
 
 } // namespace spvloc::cli

@@ -5,6 +5,8 @@ import sys
 
 import torch
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+# Appended, so that PYTHONPATH=<build>/python keeps its built spvloc package ahead of the
+# sources' python/spvloc (which lacks the compiled spvloc._core).
+sys.path.append(os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 torch.set_num_threads(1)
 

@@ -182,7 +182,7 @@ int run(const Args& args) {
                  options.refine_candidates, options.candidate_spacing_m, options.verify_candidates,
                  options.verify_weight);
     const loc::EvaluationReport report =
-        spvloc::cli::with_architecture(weights, [&]<class Config>() {
+        spvloc::localize::with_architecture(weights, [&]<class Config>() {
             return evaluate<Config>(set, weights, grid, options, panorama, eval_options);
         });
     std::printf("%s", loc::format_report(report).c_str());

@@ -161,109 +161,6 @@ fs::path batch_picture(const fs::path& dir, const std::vector<QueryImage>& image
     return dir / (shared ? stem + "-" + std::to_string(i + 1) + ".png" : stem + ".png");
 }
 
-/// The JSON of the room holding (x, y) of `p`: index, id and type; null outside every room
-/// or without the scene.
-nlohmann::ordered_json room_json(const spvloc::scene::Scene* scene, const Eigen::Vector3d& p) {
-    const int room = scene ? spvloc::scene::room_at(*scene, p.x(), p.y()) : -1;
-    if (room < 0)
-        return nullptr;
-    const auto& r = scene->rooms[std::size_t(room)];
-    return {{"index", room}, {"id", r.id}, {"type", r.type}};
-}
-
-/// The JSON of an estimate's error against a known pose.
-nlohmann::ordered_json error_json(const spvloc::geometry::Pose& estimate,
-                                  const spvloc::geometry::Pose& truth) {
-    const auto e = spvloc::geometry::pose_error(estimate, truth);
-    return {{"translation_m", e.translation_m},
-            {"translation_2d_m", e.translation_2d_m},
-            {"rotation_deg", e.rotation_deg},
-            {"yaw_deg", e.yaw_deg}};
-}
-
-/// The --json object of one result: confidence, ambiguity, the candidates (final estimate
-/// first) with their poses, angles, scores and rooms (null without the scene), the error
-/// against `gt` when given, and the timing.
-nlohmann::ordered_json result_json(const loc::LocalizeResult& r, double prepare_ms,
-                                   const spvloc::scene::Scene* scene,
-                                   const std::optional<spvloc::geometry::Pose>& gt) {
-    nlohmann::ordered_json j;
-    j["confidence"] = loc::finite_or_null(r.confidence);
-    j["ambiguous"] = r.ambiguous;
-    j["candidates"] = nlohmann::ordered_json::array();
-    // The final estimate first, then the other candidates in score order, each with its
-    // refined pose (and that refinement's score) when it was refined.
-    for (std::size_t i : r.ranking()) {
-        const auto& c = r.candidates[i];
-        const auto& pose = c.final_pose();
-        const Eigen::Vector3d p = pose.position_m();
-        const Eigen::Quaterniond q = pose.quaternion();
-        const auto ypr = spvloc::geometry::query_angles(pose);
-        nlohmann::ordered_json cj{{"position_m", {p.x(), p.y(), p.z()}},
-                                  {"quaternion_wxyz", {q.w(), q.x(), q.y(), q.z()}},
-                                  {"yaw_deg", spvloc::rad_to_deg(ypr.yaw_rad)},
-                                  {"pitch_deg", spvloc::rad_to_deg(ypr.pitch_rad)},
-                                  {"roll_deg", spvloc::rad_to_deg(ypr.roll_rad)},
-                                  {"score", c.score},
-                                  {"reference_index", c.reference_index}};
-        if (!c.refinement.empty())
-            cj["refined_score"] = c.refinement.back().score;
-        if (c.verification >= 0.0f)
-            cj["verification"] = c.verification;
-        cj["confidence"] = loc::finite_or_null(c.confidence);
-        cj["room"] = room_json(scene, p);
-        j["candidates"].push_back(cj);
-    }
-    if (gt)
-        j["error"] = error_json(r.pose, *gt);
-    const auto& t = r.timing;
-    nlohmann::ordered_json tj;
-    if (prepare_ms > 0)
-        tj["prepare"] = prepare_ms;
-    tj["preprocess"] = t.preprocess_ms;
-    tj["encode_query"] = t.encode_ms;
-    tj["score"] = t.score_ms;
-    tj["pose"] = t.pose_ms;
-    tj["viewport"] = t.viewport_ms;
-    tj["refine"] = t.refine_ms;
-    tj["verify"] = t.verify_ms;
-    tj["total"] = t.total_ms;
-    j["timing_ms"] = tj;
-    return j;
-}
-
-/// The --json object of a panorama query: its heading, the ranked hypotheses (poses of the
-/// panorama's centre view, their support and agreeing views, rooms), the error against `gt`
-/// and the timing.
-nlohmann::ordered_json panorama_json(const loc::PanoramaResult& r, double prepare_ms,
-                                     const spvloc::scene::Scene* scene,
-                                     const std::optional<spvloc::geometry::Pose>& gt) {
-    nlohmann::ordered_json j{{"panorama", true},
-                             {"views", r.views.size()},
-                             {"heading_deg", spvloc::rad_to_deg(r.best().heading_rad)},
-                             {"confidence", nullptr},
-                             {"candidates", nlohmann::ordered_json::array()}};
-    for (const loc::PanoramaHypothesis& h : r.hypotheses) {
-        const Eigen::Vector3d p = h.position_m;
-        const Eigen::Quaterniond q = h.pose().quaternion();
-        nlohmann::ordered_json cj{{"position_m", {p.x(), p.y(), p.z()}},
-                                  {"quaternion_wxyz", {q.w(), q.x(), q.y(), q.z()}},
-                                  {"yaw_deg", spvloc::rad_to_deg(h.heading_rad)},
-                                  {"support", h.support},
-                                  {"agreeing_views", h.agreeing_views}};
-        cj["room"] = room_json(scene, p);
-        j["candidates"].push_back(cj);
-    }
-    if (gt)
-        j["error"] = error_json(r.best().pose(), *gt);
-    nlohmann::ordered_json tj;
-    if (prepare_ms > 0)
-        tj["prepare"] = prepare_ms;
-    tj["total"] = r.total_ms;
-    j["timing_ms"] = tj;
-    return j;
-}
-
 /// The view of a panorama query that supports its best hypothesis most, as a photo result
 /// whose estimate is that hypothesis seen from the view (for the result picture).
 std::pair<std::size_t, loc::LocalizeResult> panorama_view_result(const loc::PanoramaResult& r,
@@ -377,160 +274,119 @@ int run(const Args& args) {
             spvloc::cli::refuse_overwriting(viz, "viz", inputs);
     }
 
-    const spvloc::io::SafeTensors weights(args.str("model"));
-    const std::string model_fp = spvloc::localize::model_fingerprint(weights);
-    std::unique_ptr<loc::ReferenceSet> cached;
-    std::string scene_path;
-    if (args.has("cache")) {
-        cached = std::make_unique<loc::ReferenceSet>(loc::read_reference_cache(args.str("cache")));
-        loc::check_reference_cache(
-            *cached,
-            {weights.metadata("architecture").value_or(""), model_fp, std::nullopt, std::nullopt},
-            "reference cache '" + args.str("cache") + "'");
-        scene_path = cached->scene_path;
-    } else {
-        scene_path = args.str("scene");
-    }
-    // The scene is needed to prepare references, to refine, to verify and to draw the picture.
-    const bool need_scene =
-        !cached || options.refine_iterations > 0 || options.verify_candidates > 0 || !viz.empty();
-    std::unique_ptr<spvloc::scene::Scene> scene;
-    std::unique_ptr<spvloc::render::SceneRenderer> renderer;
-    if (need_scene) {
-        if (scene_path.empty() || !fs::exists(scene_path))
-            throw spvloc::config_error(
-                "the cache's scene '" + scene_path +
-                "' is not available (needed for --refine, --verify (on by default; --verify 0 "
-                "goes without) and --viz)");
-        scene = std::make_unique<spvloc::scene::Scene>(spvloc::scene::read_scene(scene_path));
-        if (cached) {
-            const std::string what = "reference cache '" + args.str("cache") + "'";
-            loc::check_reference_cache(*cached,
-                                       {cached->architecture, cached->model_fingerprint,
-                                        loc::scene_fingerprint(*scene), std::nullopt},
-                                       what);
-            loc::check_reference_positions(*cached, *scene, what);
+    // A cache's scene is read only to refine, to verify and to draw the picture.
+    const bool cache_scene =
+        options.refine_iterations > 0 || options.verify_candidates > 0 || !viz.empty();
+    auto localizer =
+        args.has("cache")
+            ? loc::BuildingLocalizer::from_cache(args.str("model"), args.str("cache"), cache_scene)
+            : loc::BuildingLocalizer::from_scene(args.str("model"), args.str("scene"),
+                                                 spvloc::cli::grid_from_args(args),
+                                                 spvloc::cli::prepare_progress());
+    const loc::ReferenceSet& refs = localizer.references();
+    const spvloc::scene::Scene* scene = localizer.scene();
+    const double prepare_ms = localizer.prepare_ms();
+    // Prints one result as JSON: indented for one photo; in a batch one JSON Lines record,
+    // the photo's path first.
+    const auto print_json = [&](const std::string& path, const nlohmann::ordered_json& j) {
+        if (!batch) {
+            std::printf("%s\n", j.dump(2).c_str());
+            return;
         }
-        renderer = std::make_unique<spvloc::render::SceneRenderer>(*scene);
-    }
-
-    return spvloc::cli::with_architecture(weights, [&]<class Config>() {
-        double prepare_ms = 0.0;
-        loc::ReferenceSet prepared;
-        if (!cached) {
-            spvloc::nn::SpvlocNetwork<Config> encoder(weights, 8);
-            loc::PrepareTiming pt;
-            prepared = spvloc::cli::prepare_with_progress(*scene, *renderer, encoder,
-                                                          spvloc::cli::grid_from_args(args),
-                                                          model_fp, scene_path, &pt);
-            prepare_ms = pt.render_ms + pt.encode_ms;
-        }
-        const loc::ReferenceSet& refs = cached ? *cached : prepared;
-        loc::Localizer<Config> localizer(weights, refs, renderer.get());
-        // Prints one result as JSON: indented for one photo; in a batch one JSON Lines record,
-        // the photo's path first.
-        const auto print_json = [&](const std::string& path, const nlohmann::ordered_json& j) {
-            if (!batch) {
-                std::printf("%s\n", j.dump(2).c_str());
-                return;
-            }
-            nlohmann::ordered_json line{{"image", path}};
-            line.update(j);
-            std::printf("%s\n", line.dump().c_str());
-        };
-        // Reads, localizes and reports photo i.
-        const auto localize_one = [&](std::size_t i) {
-            const QueryImage& q = images[i];
-            const spvloc::io::Image img = spvloc::io::read_photo_rgb(q.path);
-            const auto truth = q.gt ? q.gt : gt;
-            if (panorama) {
-                if (q.fov_deg)
-                    throw usage_error(q.path + ": a panorama has no fov= (it sees all around)");
-                loc::check_panorama_size(img.width, img.height, q.path);
-                const loc::PanoramaResult res =
-                    loc::localize_panorama(localizer, img, panorama_options);
-                if (json) {
-                    print_json(q.path,
-                               panorama_json(res, i == 0 ? prepare_ms : 0.0, scene.get(), truth));
-                } else {
-                    const loc::PanoramaHypothesis& h = res.best();
-                    std::printf("%s (panorama, %zu views)\n  position (%.3f, %.3f, %.3f) m  "
-                                "heading %.1f deg  support %.3f from %d views\n",
-                                q.path.c_str(), res.views.size(), h.position_m.x(),
-                                h.position_m.y(), h.position_m.z(),
-                                spvloc::rad_to_deg(h.heading_rad), h.support, h.agreeing_views);
-                    if (truth) {
-                        const auto e = spvloc::geometry::pose_error(h.pose(), *truth);
-                        std::printf("  error vs ground truth: %.3f m (%.3f m in xy), yaw %.1f "
-                                    "deg\n",
-                                    e.translation_m, e.translation_2d_m, e.yaw_deg);
-                    }
-                    std::printf("  timing: total %.1f ms\n", res.total_ms);
-                }
-                if (!viz.empty()) {
-                    const auto [view, shown] = panorama_view_result(res, panorama_options);
-                    const double offset = res.view_yaw_rad[view];
-                    const auto camera = loc::panorama_view_camera(panorama_options);
-                    const spvloc::io::Image crop =
-                        loc::panorama_view(img, offset, panorama_options);
-                    std::optional<spvloc::geometry::Pose> view_truth;
-                    if (truth)
-                        view_truth = loc::panorama_view_pose(*truth, offset);
-                    const std::string out = batch ? batch_picture(viz, images, i).string() : viz;
-                    spvloc::io::write_image(out, loc::result_picture({crop, camera, shown, refs,
-                                                                      *renderer, view_truth}));
-                    std::fprintf(stderr, "localize: wrote %s (view %zu of the panorama)\n",
-                                 out.c_str(), view + 1);
-                }
-                return;
-            }
-
-            const auto [fov, fov_source] = photo_fov(q, fov_deg, img);
-            const auto camera = spvloc::geometry::PinholeCamera::from_fov(spvloc::deg_to_rad(fov),
-                                                                          img.width, img.height);
-            const auto res = localizer.localize(img, camera, options);
+        nlohmann::ordered_json line{{"image", path}};
+        line.update(j);
+        std::printf("%s\n", line.dump().c_str());
+    };
+    // Reads, localizes and reports photo i.
+    const auto localize_one = [&](std::size_t i) {
+        const QueryImage& q = images[i];
+        const spvloc::io::Image img = spvloc::io::read_photo_rgb(q.path);
+        const auto truth = q.gt ? q.gt : gt;
+        if (panorama) {
+            if (q.fov_deg)
+                throw usage_error(q.path + ": a panorama has no fov= (it sees all around)");
+            loc::check_panorama_size(img.width, img.height, q.path);
+            const loc::PanoramaResult res = localizer.localize_panorama(img, panorama_options);
             if (json) {
-                nlohmann::ordered_json j{{"fov_deg", fov}, {"fov_source", fov_source}};
-                j.update(result_json(res, i == 0 ? prepare_ms : 0.0, scene.get(), truth));
-                print_json(q.path, j);
+                print_json(q.path,
+                           loc::panorama_json(res, i == 0 ? prepare_ms : 0.0, scene, truth));
             } else {
-                print_text(q.path, res, refs, truth);
+                const loc::PanoramaHypothesis& h = res.best();
+                std::printf("%s (panorama, %zu views)\n  position (%.3f, %.3f, %.3f) m  "
+                            "heading %.1f deg  support %.3f from %d views\n",
+                            q.path.c_str(), res.views.size(), h.position_m.x(), h.position_m.y(),
+                            h.position_m.z(), spvloc::rad_to_deg(h.heading_rad), h.support,
+                            h.agreeing_views);
+                if (truth) {
+                    const auto e = spvloc::geometry::pose_error(h.pose(), *truth);
+                    std::printf("  error vs ground truth: %.3f m (%.3f m in xy), yaw %.1f "
+                                "deg\n",
+                                e.translation_m, e.translation_2d_m, e.yaw_deg);
+                }
+                std::printf("  timing: total %.1f ms\n", res.total_ms);
             }
             if (!viz.empty()) {
+                const auto [view, shown] = panorama_view_result(res, panorama_options);
+                const double offset = res.view_yaw_rad[view];
+                const auto camera = loc::panorama_view_camera(panorama_options);
+                const spvloc::io::Image crop = loc::panorama_view(img, offset, panorama_options);
+                std::optional<spvloc::geometry::Pose> view_truth;
+                if (truth)
+                    view_truth = loc::panorama_view_pose(*truth, offset);
                 const std::string out = batch ? batch_picture(viz, images, i).string() : viz;
-                spvloc::io::write_image(
-                    out, loc::result_picture({img, camera, res, refs, *renderer, truth}));
-                std::fprintf(stderr, "localize: wrote %s\n", out.c_str());
+                spvloc::io::write_image(out,
+                                        loc::result_picture({crop, camera, shown, refs,
+                                                             *localizer.renderer(), view_truth}));
+                std::fprintf(stderr, "localize: wrote %s (view %zu of the panorama)\n", out.c_str(),
+                             view + 1);
             }
-        };
-        if (images.size() == 1) {
-            localize_one(0);
-            return 0;
+            return;
         }
-        // In a batch a photo that cannot be read or localized is reported (stderr, and a JSON
-        // line with "error") and the batch goes on; the exit status says that one failed.
-        std::size_t failed = 0;
-        for (std::size_t i = 0; i < images.size(); ++i) {
-            std::fprintf(stderr, "localize: %zu/%zu %s\n", i + 1, images.size(),
-                         images[i].path.c_str());
-            try {
-                localize_one(i);
-            } catch (const spvloc::error& e) {
-                ++failed;
-                std::fprintf(stderr, "localize: error: %s\n", e.what());
-                if (json)
-                    std::printf("%s\n", nlohmann::ordered_json{{"image", images[i].path},
-                                                               {"error", e.what()}}
-                                            .dump()
-                                            .c_str());
-            }
+
+        const auto [fov, fov_source] = photo_fov(q, fov_deg, img);
+        const auto camera = spvloc::geometry::PinholeCamera::from_fov(spvloc::deg_to_rad(fov),
+                                                                      img.width, img.height);
+        const auto res = localizer.localize(img, camera, options);
+        if (json) {
+            print_json(q.path, loc::result_json(res, fov, fov_source, i == 0 ? prepare_ms : 0.0,
+                                                scene, truth));
+        } else {
+            print_text(q.path, res, refs, truth);
         }
-        if (failed > 0) {
-            std::fprintf(stderr, "localize: %zu of %zu images failed\n", failed, images.size());
-            return 1;
+        if (!viz.empty()) {
+            const std::string out = batch ? batch_picture(viz, images, i).string() : viz;
+            spvloc::io::write_image(
+                out, loc::result_picture({img, camera, res, refs, *localizer.renderer(), truth}));
+            std::fprintf(stderr, "localize: wrote %s\n", out.c_str());
         }
+    };
+    if (images.size() == 1) {
+        localize_one(0);
         return 0;
-    });
+    }
+    // In a batch a photo that cannot be read or localized is reported (stderr, and a JSON
+    // line with "error") and the batch goes on; the exit status says that one failed.
+    std::size_t failed = 0;
+    for (std::size_t i = 0; i < images.size(); ++i) {
+        std::fprintf(stderr, "localize: %zu/%zu %s\n", i + 1, images.size(),
+                     images[i].path.c_str());
+        try {
+            localize_one(i);
+        } catch (const spvloc::error& e) {
+            ++failed;
+            std::fprintf(stderr, "localize: error: %s\n", e.what());
+            if (json)
+                std::printf("%s\n",
+                            nlohmann::ordered_json{{"image", images[i].path}, {"error", e.what()}}
+                                .dump()
+                                .c_str());
+        }
+    }
+    if (failed > 0) {
+        std::fprintf(stderr, "localize: %zu of %zu images failed\n", failed, images.size());
+        return 1;
+    }
+    return 0;
 }
 
 const spvloc::cli::Registrar registrar{

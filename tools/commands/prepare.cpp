@@ -4,9 +4,8 @@
 #include <cstdio>
 #include <string>
 
-#include <spvloc/core/parallel.hpp>
+#include <spvloc/localize/building_localizer.hpp>
 #include <spvloc/localize/reference_set.hpp>
-#include <spvloc/scene/s3d.hpp>
 
 #include "cli.hpp"
 #include "localize_common.hpp"
@@ -30,25 +29,18 @@ int run(const Args& args) {
     inputs.emplace_back(args.str("model"));
     spvloc::cli::refuse_overwriting(out, "out", inputs);
 
-    const spvloc::scene::Scene scene = spvloc::scene::read_scene(scene_path);
-    const spvloc::io::SafeTensors weights(args.str("model"));
-    const std::string model_fp = spvloc::localize::model_fingerprint(weights);
-    const spvloc::render::SceneRenderer renderer(scene);
-    return spvloc::cli::with_architecture(weights, [&]<class Config>() {
-        spvloc::nn::SpvlocNetwork<Config> net(weights, 8);
-        spvloc::localize::PrepareTiming timing;
-        const auto refs = spvloc::cli::prepare_with_progress(scene, renderer, net, grid, model_fp,
-                                                             scene_path, &timing);
-        spvloc::localize::write_reference_cache(out, refs);
-        std::printf("%d reference panoramas (%s grid, step %.3f m, z %.3f m), model '%s' %s\n"
-                    "render %.1f ms, encode %.1f ms (%.2f ms per reference)\nwrote %s\n",
-                    refs.size(),
-                    std::string(spvloc::localize::grid_scheme_name(grid.scheme)).c_str(),
-                    grid.step_mm * 1e-3, grid.height_mm * 1e-3, refs.architecture.c_str(),
-                    refs.model_fingerprint.c_str(), timing.render_ms, timing.encode_ms,
-                    (timing.render_ms + timing.encode_ms) / refs.size(), out.c_str());
-        return 0;
-    });
+    const auto localizer = spvloc::localize::BuildingLocalizer::from_scene(
+        args.str("model"), scene_path, grid, spvloc::cli::prepare_progress());
+    const auto& refs = localizer.references();
+    const auto& timing = localizer.prepare_timing();
+    spvloc::localize::write_reference_cache(out, refs);
+    std::printf("%d reference panoramas (%s grid, step %.3f m, z %.3f m), model '%s' %s\n"
+                "render %.1f ms, encode %.1f ms (%.2f ms per reference)\nwrote %s\n",
+                refs.size(), std::string(spvloc::localize::grid_scheme_name(grid.scheme)).c_str(),
+                grid.step_mm * 1e-3, grid.height_mm * 1e-3, refs.architecture.c_str(),
+                refs.model_fingerprint.c_str(), timing.render_ms, timing.encode_ms,
+                (timing.render_ms + timing.encode_ms) / refs.size(), out.c_str());
+    return 0;
 }
 
 const spvloc::cli::Registrar registrar{

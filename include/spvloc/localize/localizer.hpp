@@ -20,6 +20,7 @@
 #include <numeric>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <tuple>
 #include <vector>
 
@@ -74,6 +75,24 @@ struct LocalizeOptions {
     o.candidate_spacing_m = 1.0;
     o.verify_candidates = 3;
     o.verify_weight = 1.0;
+    return o;
+}
+
+/// The options of a named protocol: "recommended" (recommended_options) or "paper" (the
+/// reference's). Throws config_error naming `what` for another name.
+[[nodiscard]] inline LocalizeOptions protocol_options(std::string_view name,
+                                                      const std::string& what = "protocol") {
+    if (name == "recommended")
+        return recommended_options();
+    if (name == "paper")
+        return {};
+    throw config_error(what + " must be 'recommended' or 'paper', got '" + std::string(name) + "'");
+}
+
+/// `o` keeping the top `top` candidates, verifying no more of them than it keeps.
+[[nodiscard]] inline LocalizeOptions with_top_n(LocalizeOptions o, int top) {
+    o.top_n = top;
+    o.verify_candidates = std::min(o.verify_candidates, top);
     return o;
 }
 
