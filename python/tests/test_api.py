@@ -190,3 +190,17 @@ def test_threads_share_one_localizer(home, from_scene):
     for t in threads:
         t.join()
     assert results == [expected] * 3
+
+
+def test_cmake_install(tmp_path):
+    """`cmake --install` puts the package where the interpreter of its prefix finds it."""
+    run = subprocess.run(["cmake", "--install", str(BUILD), "--prefix", str(tmp_path)],
+                         capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
+    site = next(tmp_path.glob("lib/python3.*/dist-packages"))
+    assert {p.name.split(".")[0] for p in (site / "spvloc").iterdir()} >= {"__init__", "_core"}
+    probe = subprocess.run(
+        ["/usr/bin/python3", "-c", "import spvloc; print(spvloc.__file__, spvloc.Localizer)"],
+        capture_output=True, text=True, env={**os.environ, "PYTHONPATH": str(site)}, cwd=tmp_path)
+    assert probe.returncode == 0, probe.stderr
+    assert str(site / "spvloc" / "__init__.py") in probe.stdout
