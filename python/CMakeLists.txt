@@ -10,12 +10,12 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bindings/CMakeLists.txt)
   add_subdirectory(bindings)
 endif()
 
-# The model/loss/export suite. test_training_*.py and test_api.py need the compiled bindings and
+# The model/loss/export suite. test_training_*.py and test_api*.py need the compiled bindings and
 # are registered by bindings/ as `python_training` and `python_api`, so they are excluded here.
 if(SPVLOC_BUILD_TESTS)
   add_test(NAME python
     COMMAND ${SPVLOC_TORCH_PYTHON} -m pytest -q -p no:cacheprovider
-            --ignore-glob=*/test_training_*.py --ignore=python/tests/test_api.py python/tests
+            --ignore-glob=*/test_training_*.py --ignore-glob=*/test_api*.py python/tests
     WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   set_tests_properties(python PROPERTIES
     ENVIRONMENT "PYTHONPATH=${PROJECT_SOURCE_DIR}/python" TIMEOUT 900)

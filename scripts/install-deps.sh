@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Installs the Debian packages spvloc needs (idempotent, quiet). Runs as root or with sudo.
-#   scripts/install-deps.sh          everything: library, CLI, tests, fuzzing, Python training
+#   scripts/install-deps.sh          everything: library, CLI, tests, fuzzing, Python training and
+#                                    batch localization on Dask
 #   scripts/install-deps.sh --cli    only what the library and the CLI need (scripts/demo.sh)
 set -euo pipefail
 # The library and the CLI: compiler, CMake, and the header-only or compiled Debian libraries.
@@ -9,10 +10,11 @@ packages=(cmake g++ make pkg-config libeigen3-dev libxtensor-dev libstb-dev nloh
 case "${1:-}" in
 --cli) ;;
 "")
-  # Tests, benchmarks, formatting, fuzzing (clang) and the training package (PyTorch).
+  # Tests, benchmarks, formatting, fuzzing (clang), the training package (PyTorch) and batch
+  # localization (Dask's distributed scheduler).
   packages+=(git clang-format doctest-dev libbenchmark-dev libomp-dev pybind11-dev python3-dev
     python3-numpy python3-torch python3-torchvision python3-pytest python3-yaml clang
-    libclang-rt-14-dev)
+    libclang-rt-14-dev python3-distributed)
   ;;
 *)
   echo "usage: scripts/install-deps.sh [--cli]" >&2

@@ -26,10 +26,10 @@ if(TARGET spvloc::image_io) # photos are read with stb and libexif
     install(TARGETS spvloc_core LIBRARY DESTINATION ${SPVLOC_PYTHON_INSTALL_DIR}/spvloc)
     install(FILES ${spvloc_package_sources} DESTINATION ${SPVLOC_PYTHON_INSTALL_DIR}/spvloc)
   endif()
+  file(GLOB spvloc_api_tests CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/python/tests/test_api*.py)
   if(SPVLOC_BUILD_TESTS)
     add_test(NAME python_api
-      COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider
-              ${PROJECT_SOURCE_DIR}/python/tests/test_api.py
+      COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider ${spvloc_api_tests}
       WORKING_DIRECTORY ${PROJECT_BINARY_DIR})
     set_tests_properties(python_api PROPERTIES
       ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;SPVLOC_BUILD_DIR=${PROJECT_BINARY_DIR};SPVLOC_SOURCE_DIR=${PROJECT_SOURCE_DIR}"

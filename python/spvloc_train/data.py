@@ -268,24 +268,31 @@ def to_training_tensors(raw: dict, augment: QueryAugmentation | None,
 
 
 class OnlineBatches:
-    """Deterministic stream of training batches: batch `step` depends only on (seed, step), so a
-    resumed run sees the same data as an uninterrupted one."""
+    """Deterministic stream of training batches: batch `step` depends only on (seed, step, rank),
+    so a resumed run sees the same data as an uninterrupted one. Each `rank` of a distributed
+    run draws its own stream; rank 0's is the single-process one."""
 
     def __init__(self, data: DataConfig, query_size: int, batch_size: int, seed: int,
-                 augment: bool = True, pano_size=(128, 256), photo_augment: bool = False):
+                 augment: bool = True, pano_size=(128, 256), photo_augment: bool = False,
+                 rank: int = 0):
         self.sp = import_binding()
         self.data = data
         self.batch_size = batch_size
         self.seed = seed
+        self.rank = rank
         self.options = sampler_options(data, query_size, pano_size, train=True)
         self.augment = QueryAugmentation(augment, photo_augment)
         if data.queries_per_home < 1 or batch_size % data.queries_per_home:
             raise ValueError(f"data.queries_per_home {data.queries_per_home} must divide "
                              f"train.batch_size {batch_size}")
 
+    def key(self, *parts: int) -> list:
+        """The RNG key of (seed, *parts) on this rank."""
+        return [self.seed, *parts] + ([self.rank] if self.rank else [])
+
     def home_seeds(self, step: int, attempt: int = 0) -> list:
         """The batch's home seeds: batch_size / queries_per_home homes, each repeated."""
-        rng = np.random.default_rng([self.seed, step, attempt])
+        rng = np.random.default_rng(self.key(step, attempt))
         per = self.data.queries_per_home
         homes = rng.integers(0, self.data.train_homes, self.batch_size // per)
         return [int(self.data.train_seed_start + s) for s in homes for _ in range(per)]
@@ -293,7 +300,7 @@ class OnlineBatches:
     def raw(self, step: int) -> dict:
         """The binding's numpy arrays of batch `step`. A home the generator or renderers reject
         (spvloc_py.Error) is replaced by drawing the batch's homes again (attempt 1, 2, ...)."""
-        sample_seed = int(np.random.default_rng([self.seed, step, 1 << 20]).integers(0, 2**62))
+        sample_seed = int(np.random.default_rng(self.key(step, 1 << 20)).integers(0, 2**62))
         for attempt in range(8):
             try:
                 return self.sp.make_batch(self.home_seeds(step, attempt), sample_seed,
@@ -305,7 +312,8 @@ class OnlineBatches:
 
     def batch(self, step: int, raw: dict | None = None) -> dict:
         """Training tensors of batch `step` (from `raw` when it was synthesised already)."""
-        torch.manual_seed(self.seed * 1_000_003 + step)  # augmentation RNG, reproducible
+        # The augmentation RNG, reproducible.
+        torch.manual_seed(self.seed * 1_000_003 + step + self.rank * (1 << 40))
         return to_training_tensors(self.raw(step) if raw is None else raw, self.augment,
                                    self.data.query_normalization)
 

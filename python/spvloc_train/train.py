@@ -15,6 +15,7 @@ import argparse
 import collections
 import copy
 import dataclasses
+import hashlib
 import json
 import math
 import os
@@ -316,15 +317,19 @@ class Logger:
     """Writes human-readable lines to out/train.log and stdout, metrics to out/metrics.jsonl,
     and a one-line progress bar to stderr when it is a terminal."""
 
-    def __init__(self, out: str, total: int):
-        self.log = open(os.path.join(out, "train.log"), "a", buffering=1)
-        self.metrics = open(os.path.join(out, "metrics.jsonl"), "a", buffering=1)
+    def __init__(self, out: str, total: int, quiet: bool = False):
+        self.quiet = quiet  # the ranks of a distributed run other than 0 write nothing
+        if not quiet:
+            self.log = open(os.path.join(out, "train.log"), "a", buffering=1)
+            self.metrics = open(os.path.join(out, "metrics.jsonl"), "a", buffering=1)
         self.total = total
-        self.tty = sys.stderr.isatty()
+        self.tty = sys.stderr.isatty() and not quiet
         self.t0 = time.time()
         self.s0 = None
 
     def line(self, text: str):
+        if self.quiet:
+            return
         stamp = time.strftime("%Y-%m-%d %H:%M:%S")
         if self.tty:
             sys.stderr.write("\r\033[K")
@@ -332,6 +337,8 @@ class Logger:
         self.log.write(f"[{stamp}] {text}\n")
 
     def record(self, entry: dict):
+        if self.quiet:
+            return
         self.metrics.write(json.dumps(entry) + "\n")
 
     def progress(self, step: int, text: str):
@@ -408,18 +415,103 @@ def save_config(out: str, cfg: dict) -> list:
 
 
 # --------------------------------------------------------------------------------------------
+# Distributed training (torchrun): DistributedDataParallel, gloo on CPUs, NCCL on GPUs
+
+
+@dataclasses.dataclass(frozen=True)
+class Ranks:
+    """This process's place in a torchrun launch; world 1 without one."""
+    rank: int = 0
+    world: int = 1
+    local_rank: int = 0
+    backend: str = ""
+
+    @property
+    def main(self) -> bool:
+        """Rank 0 validates, logs and writes checkpoints."""
+        return self.rank == 0
+
+
+def init_distributed(device: str) -> Ranks:
+    """Joins the process group torchrun describes (WORLD_SIZE, RANK, LOCAL_RANK, MASTER_ADDR,
+    MASTER_PORT in the environment): NCCL for a CUDA device, gloo otherwise."""
+    if int(os.environ.get("WORLD_SIZE", "1")) <= 1:
+        return Ranks()
+    import torch.distributed as dist
+
+    backend = "nccl" if device.startswith("cuda") else "gloo"
+    if not dist.is_initialized():
+        dist.init_process_group(backend)
+    return Ranks(dist.get_rank(), dist.get_world_size(),
+                 int(os.environ.get("LOCAL_RANK", "0")), backend)
+
+
+def from_rank0(ranks: Ranks, obj):
+    """`obj` of rank 0 on every rank (e.g. the checkpoint only rank 0 reads)."""
+    if ranks.world == 1:
+        return obj
+    import torch.distributed as dist
+
+    box = [obj]
+    dist.broadcast_object_list(box, src=0)
+    return box[0]
+
+
+def all_ranks(ranks: Ranks, flag: bool) -> bool:
+    """True when `flag` holds on every rank (so that all of them skip a step together)."""
+    if ranks.world == 1:
+        return flag
+    import torch.distributed as dist
+
+    t = torch.tensor([int(flag)], dtype=torch.int64)
+    dist.all_reduce(t, op=dist.ReduceOp.MIN)
+    return bool(t.item())
+
+
+def check_replicas(ranks: Ranks, model: torch.nn.Module, step: int):
+    """Raises unless every rank holds bit-identical parameters (DDP's all-reduced gradients and
+    one optimiser state keep them so); returns the parameters' checksum."""
+    digest = hashlib.sha256()
+    for p in model.parameters():
+        digest.update(p.detach().cpu().float().numpy().tobytes())
+    mine = int.from_bytes(digest.digest()[:7], "little")
+    if ranks.world == 1:
+        return mine
+    import torch.distributed as dist
+
+    sums = [torch.zeros(1, dtype=torch.int64) for _ in range(ranks.world)]
+    dist.all_gather(sums, torch.tensor([mine], dtype=torch.int64))
+    if len({int(t.item()) for t in sums}) != 1:
+        raise RuntimeError(f"step {step}: the ranks' parameters differ "
+                           f"({[f'{int(t.item()):014x}' for t in sums]})")
+    return mine
+
+
+def barrier(ranks: Ranks):
+    if ranks.world > 1:
+        import torch.distributed as dist
+
+        dist.barrier()
+
+
+# --------------------------------------------------------------------------------------------
 
 
 def train(cfg: dict, out: str, resume: bool = False, init: str | None = None) -> dict:
     """Runs (or resumes) a training run; returns the best validation metrics. `init` starts a
     new run from an exported weight file (e.g. the shipped model) instead of random weights."""
-    os.makedirs(out, exist_ok=True)
     tc = cfg["train"]
+    ranks = init_distributed(str(tc["device"]))
+    if ranks.main:
+        os.makedirs(out, exist_ok=True)
     torch.set_num_threads(int(tc["threads"]))
     torch.manual_seed(int(cfg["seed"]))
     dcfg = data_config(cfg)
     channels_last = bool(tc["channels_last"])
     device = training_device(str(tc["device"]))
+    if ranks.world > 1 and device.type == "cuda":
+        device = torch.device("cuda", ranks.local_rank)  # one GPU per rank
+        torch.cuda.set_device(device)
     model = build_model(cfg["model"])
     if init:
         from .export import load_weights
@@ -436,11 +528,12 @@ def train(cfg: dict, out: str, resume: bool = False, init: str | None = None) ->
     steps = int(tc["steps"])
     step, best = 0, None
     last = os.path.join(out, "last.pt")
-    log = Logger(out, steps)
+    log = Logger(out, steps, quiet=not ranks.main)
     if resume:
-        if not os.path.exists(last):
+        if ranks.main and not os.path.exists(last):
             raise FileNotFoundError(f"--resume: {last} does not exist")
-        ck = torch.load(last, map_location="cpu")
+        # Rank 0 reads it and hands it on: the other ranks (other machines) need no copy.
+        ck = from_rank0(ranks, torch.load(last, map_location="cpu") if ranks.main else None)
         model.load_state_dict(ck["model"])
         opt.load_state_dict(ck["optimizer"])
         sched.load_state_dict(ck["scheduler"])
@@ -453,27 +546,48 @@ def train(cfg: dict, out: str, resume: bool = False, init: str | None = None) ->
             group["initial_lr"] = float(tc["lr"])
             group["lr"] = lr
         log.line(f"resumed from {last} at step {step} (best {best})")
-        changes = save_config(out, cfg)
+        changes = save_config(out, cfg) if ranks.main else []
         if changes:
             log.line("config.yaml updated: " + ", ".join(changes))
     else:
-        save_config(out, cfg)
+        if ranks.main:
+            save_config(out, cfg)
         log.line(f"config: {json.dumps(cfg)}" + (f" (initialised from {init})" if init else ""))
+    log.line(f"world size {ranks.world}" + (
+        f" ({ranks.backend}; {tc['batch_size']} queries per rank, "
+        f"{int(tc['batch_size']) * ranks.world} per step)" if ranks.world > 1 else ""))
+    # DistributedDataParallel all-reduces the gradients (the learned loss weights are
+    # parameters of the model too) and keeps rank 0's BatchNorm statistics on every rank.
+    net = model
+    if ranks.world > 1:
+        net = torch.nn.parallel.DistributedDataParallel(
+            model, device_ids=[device.index] if device.type == "cuda" else None)
 
     batches = data_mod.OnlineBatches(dcfg, query_size, int(tc["batch_size"]), int(cfg["seed"]),
                                      augment=bool(tc["augment"]),
-                                     photo_augment=bool(tc["photo_augment"]))
-    t_val = time.time()
-    val_homes = cached_validation_set(os.path.join(out, "val_set.pt"), dcfg, query_size,
-                                      int(cfg["seed"]))
-    log.line(f"validation set: {len(val_homes)} homes, "
-             f"{sum(h.query.shape[0] for h in val_homes)} queries, "
-             f"{sum(len(h.grid_m) for h in val_homes)} grid panoramas "
-             f"({time.time() - t_val:.1f} s)")
+                                     photo_augment=bool(tc["photo_augment"]), rank=ranks.rank)
+    val_homes = []
+    if ranks.main:
+        t_val = time.time()
+        val_homes = cached_validation_set(os.path.join(out, "val_set.pt"), dcfg, query_size,
+                                          int(cfg["seed"]))
+        log.line(f"validation set: {len(val_homes)} homes, "
+                 f"{sum(h.query.shape[0] for h in val_homes)} queries, "
+                 f"{sum(len(h.grid_m) for h in val_homes)} grid panoramas "
+                 f"({time.time() - t_val:.1f} s)")
+
+    replicas_said = False  # the replica check is said once per launch in the log
 
     def checkpoint():
-        save_checkpoint(last, model=model.state_dict(), optimizer=opt.state_dict(), scheduler=sched.state_dict(), step=step,
-                        best=best, config=cfg)
+        nonlocal replicas_said
+        checksum = check_replicas(ranks, model, step)
+        if ranks.world > 1 and not replicas_said:
+            log.line(f"step {step}: parameters identical on all {ranks.world} ranks "
+                     f"(checksum {checksum:014x})")
+            replicas_said = True
+        if ranks.main:
+            save_checkpoint(last, model=model.state_dict(), optimizer=opt.state_dict(),
+                            scheduler=sched.state_dict(), step=step, best=best, config=cfg)
 
     negatives = float(tc["negative_weight"]) > 0 or float(tc["ranking_weight"]) > 0
     t_data = t_step = 0.0
@@ -487,12 +601,12 @@ def train(cfg: dict, out: str, resume: bool = False, init: str | None = None) ->
         t1 = time.time()
         masked = mask_pairs(b["query"].shape[0], b["panos_per_query"],
                             int(tc["mask_pairs_per_query"]), step)
-        out_b = forward_batch(model, b, channels_last, bool(tc["bf16"]), negatives, masked)
+        out_b = forward_batch(net, b, channels_last, bool(tc["bf16"]), negatives, masked)
         terms = batch_losses(model, criterion, b, out_b, bool(tc["decoder_loss"]),
                              float(tc["ranking_temperature"]), masked)
         total = total_loss(criterion, terms, tc)
         opt.zero_grad(set_to_none=True)
-        if torch.isfinite(total):
+        if all_ranks(ranks, bool(torch.isfinite(total))):
             total.backward()
             opt.step()
         else:  # keep the run alive: skip the update, keep the step count and schedule
@@ -520,7 +634,12 @@ def train(cfg: dict, out: str, resume: bool = False, init: str | None = None) ->
             t_data = t_step = 0.0
             window = 0
             sums = {}
-        if step % int(tc["val_every"]) == 0 or step == steps:
+        validating = step % int(tc["val_every"]) == 0 or step == steps
+        if validating and not ranks.main:
+            barrier(ranks)  # while rank 0 validates
+            best = from_rank0(ranks, None)
+            checkpoint()
+        elif validating:
             t_v = time.time()
             metrics = validate(model, val_homes, channels_last)
             log.record({"step": step, "validation": metrics})
@@ -533,6 +652,8 @@ def train(cfg: dict, out: str, resume: bool = False, init: str | None = None) ->
                 save_checkpoint(os.path.join(out, "best.pt"), model=model.state_dict(),
                                 step=step, metrics=best, config=cfg)
                 export_best(out, model, cfg, step, best)
+            barrier(ranks)
+            best = from_rank0(ranks, best)
             checkpoint()
         elif step % int(tc["ckpt_every"]) == 0:
             checkpoint()
