@@ -1,11 +1,14 @@
 // SPDX-License-Identifier: Apache-2.0
 /// @file Localization benchmarks (Google Benchmark): reference preparation of a ~150 m² home
-/// (render + encode, per reference and total) and one query against 10/20/40/80 references,
-/// for the mini and paper configurations. Weights are seeded random (timing does not depend
-/// on them).
+/// (render + encode, per reference and total) on grids of 1.2, 0.6 and 0.3 m (112 to ~1,800
+/// references), and one query against 10 … 1,000 references, for the mini and paper
+/// configurations, with the heap allocations each query makes. Weights are seeded random
+/// (timing does not depend on them).
+#include <atomic>
 #include <cstdint>
 #include <cstdlib>
 #include <filesystem>
+#include <new>
 #include <string>
 
 #include <benchmark/benchmark.h>
@@ -16,6 +19,30 @@
 #include <spvloc/scene/synth.hpp>
 
 #include "localize/synthetic_weights.hpp"
+
+/// Allocations through operator new while `counting` (the localize loop): what a query
+/// allocates once its Localizer's workspace exists (Eigen's aligned buffers use malloc and
+/// are not counted; the workspace's tensors are).
+namespace alloc_count {
+std::atomic<bool> counting{false};
+std::atomic<std::int64_t> calls{0}, bytes{0};
+} // namespace alloc_count
+
+void* operator new(std::size_t n) {
+    if (alloc_count::counting.load(std::memory_order_relaxed)) {
+        alloc_count::calls.fetch_add(1, std::memory_order_relaxed);
+        alloc_count::bytes.fetch_add(std::int64_t(n), std::memory_order_relaxed);
+    }
+    if (void* p = std::malloc(n ? n : 1))
+        return p;
+    throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept {
+    std::free(p);
+}
+void operator delete(void* p, std::size_t) noexcept {
+    std::free(p);
+}
 
 namespace {
 
@@ -58,15 +85,18 @@ template <class Config> const testing::SyntheticWeights& weights() {
     return w;
 }
 
-/// Render + encode of every reference of the home's global grid (1.2 m).
+/// Render + encode of every reference of the home's global grid, its step in centimetres the
+/// argument (the reference's 1.2 m, and 0.6 / 0.3 m for 4× / 16× the references).
 template <class Config> void BM_prepare(benchmark::State& state) {
     const Fixture& f = fixture();
     nn::SpvlocNetwork<Config> net(weights<Config>(), 8);
     localize::PrepareTiming t{};
+    localize::GridOverrides step;
+    step.step_m = double(state.range(0)) / 100.0;
+    const localize::GridSpec grid = localize::apply_overrides(localize::reference_grid, step);
     int refs = 0;
     for (auto _ : state) {
-        const auto r =
-            localize::prepare(f.home, f.renderer, net, localize::reference_grid, "", {}, &t);
+        const auto r = localize::prepare(f.home, f.renderer, net, grid, "", {}, &t);
         refs = r.size();
         benchmark::DoNotOptimize(r.features.data());
     }
@@ -74,6 +104,7 @@ template <class Config> void BM_prepare(benchmark::State& state) {
     state.counters["floor_m2"] = floor_area_m2(f.home);
     state.counters["render_ms_per_ref"] = t.render_ms / refs;
     state.counters["encode_ms_per_ref"] = t.encode_ms / refs;
+    state.counters["ms_per_ref"] = (t.render_ms + t.encode_ms) / refs;
 }
 
 /// One query (320×320 photo) against P references (the home's references, repeated to P),
@@ -99,9 +130,17 @@ template <class Config> void BM_localize(benchmark::State& state) {
     localize::Localizer<Config> loc(weights<Config>(), refs, &f.renderer);
     const localize::LocalizeOptions options =
         state.range(1) ? localize::recommended_options() : localize::LocalizeOptions{};
-    localize::LocalizeResult r;
+    localize::LocalizeResult r = loc.localize(f.photo, pi / 2, options); // warm the workspace
+    alloc_count::calls = 0;
+    alloc_count::bytes = 0;
+    alloc_count::counting = true;
     for (auto _ : state)
         r = loc.localize(f.photo, pi / 2, options);
+    alloc_count::counting = false;
+    const double queries = double(state.iterations());
+    state.counters["allocs_per_query"] = double(alloc_count::calls.load()) / queries;
+    state.counters["alloc_kb_per_query"] = double(alloc_count::bytes.load()) / queries / 1024.0;
+    state.counters["score_us_per_ref"] = 1000.0 * r.timing.score_ms / p;
     state.counters["encode_ms"] = r.timing.encode_ms;
     state.counters["score_ms"] = r.timing.score_ms;
     state.counters["pose_ms"] = r.timing.pose_ms;
@@ -126,21 +165,36 @@ BENCHMARK(BM_preprocess_query)
     ->Args({1920, 1080, 1})
     ->Args({4032, 3024, 0})
     ->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_prepare<nn::MiniConfig>)->Unit(benchmark::kMillisecond)->Iterations(3);
+BENCHMARK(BM_prepare<nn::MiniConfig>)
+    ->Arg(120)
+    ->Arg(60)
+    ->Arg(30)
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(2);
 BENCHMARK(BM_localize<nn::MiniConfig>)
     ->Args({10, 0})
     ->Args({20, 0})
     ->Args({40, 0})
     ->Args({80, 0})
+    ->Args({160, 0})
+    ->Args({320, 0})
+    ->Args({640, 0})
+    ->Args({1000, 0})
     ->Args({40, 1})
+    ->Args({1000, 1})
     ->Unit(benchmark::kMillisecond)
     ->Iterations(5);
-BENCHMARK(BM_prepare<nn::PaperConfig>)->Unit(benchmark::kMillisecond)->Iterations(1);
+BENCHMARK(BM_prepare<nn::PaperConfig>)
+    ->Arg(120)
+    ->Arg(60)
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(1);
 BENCHMARK(BM_localize<nn::PaperConfig>)
     ->Args({10, 0})
     ->Args({20, 0})
     ->Args({40, 0})
     ->Args({80, 0})
+    ->Args({160, 0})
     ->Args({40, 1})
     ->Unit(benchmark::kMillisecond)
     ->Iterations(2);
