@@ -13,23 +13,7 @@ import numpy as np
 import pytest
 
 import spvloc
-
-BUILD = Path(os.environ.get("SPVLOC_BUILD_DIR", "build"))
-SOURCE = Path(os.environ.get("SPVLOC_SOURCE_DIR", Path(__file__).resolve().parents[2]))
-CLI = BUILD / "bin" / "spvloc"
-MODEL = SOURCE / "models" / "spvloc-mini.safetensors"
-
-
-def run_cli(*args):
-    out = subprocess.run([str(CLI), *map(str, args)], capture_output=True, text=True)
-    assert out.returncode == 0, out.stderr
-    return out.stdout
-
-
-def without_timing(result):
-    """The result without what differs between two runs: the timing."""
-    return {k: v for k, v in result.items() if k != "timing_ms"}
-
+from api_support import BUILD, MODEL, run_cli, without_timing
 
 def assert_close(a, b, tol=1e-5, where="result"):
     """a == b, floats within `tol` (a cache stores reference positions as float32)."""

@@ -8,28 +8,14 @@ from pathlib import Path
 
 import pytest
 
+from api_support import MODEL, run_cli as cli, without_timing
+
 pytest.importorskip("distributed")
-
-BUILD = Path(os.environ.get("SPVLOC_BUILD_DIR", "build"))
-SOURCE = Path(os.environ.get("SPVLOC_SOURCE_DIR", Path(__file__).resolve().parents[2]))
-CLI = BUILD / "bin" / "spvloc"
-MODEL = SOURCE / "models" / "spvloc-mini.safetensors"
-
-
-def cli(*args):
-    out = subprocess.run([str(CLI), *map(str, args)], capture_output=True, text=True)
-    assert out.returncode == 0, out.stderr
-    return out.stdout
-
 
 def batch(*args):
     return subprocess.run([sys.executable, "-m", "spvloc.batch", *map(str, args)],
                           capture_output=True, text=True, timeout=600,
                           env={**os.environ, "OMP_NUM_THREADS": "1"})
-
-
-def without_timing(line):
-    return {k: v for k, v in line.items() if k != "timing_ms"}
 
 
 @pytest.fixture(scope="module")
