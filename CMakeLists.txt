@@ -8,7 +8,7 @@ option(SPVLOC_BUILD_TOOLS "Build the spvloc command-line tool" ${PROJECT_IS_TOP_
 option(SPVLOC_BUILD_BENCHMARKS "Build Google Benchmark targets" OFF)
 option(SPVLOC_BUILD_PYTHON "Build the pybind11 modules (training; the spvloc package)" OFF)
 option(SPVLOC_INSTALL "Generate install/export rules" ${PROJECT_IS_TOP_LEVEL})
-option(SPVLOC_USE_OPENMP "Parallelise with OpenMP" ON)
+option(SPVLOC_USE_THREADS "Parallelise over a thread team (core/parallel.hpp); OFF: one thread" ON)
 option(SPVLOC_WITH_STB "Provide spvloc::image_io (stb)" ON)
 option(SPVLOC_SANITIZE "Build tests and tools with ASan + UBSan" OFF)
 option(SPVLOC_WERROR "Treat warnings as errors in the project's own targets" OFF)
@@ -45,9 +45,11 @@ target_include_directories(spvloc INTERFACE
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(spvloc INTERFACE Eigen3::Eigen xtensor nlohmann_json::nlohmann_json
   GEOS::geos_c)
-if(SPVLOC_USE_OPENMP)
-  find_package(OpenMP REQUIRED COMPONENTS CXX)
-  target_link_libraries(spvloc INTERFACE OpenMP::OpenMP_CXX)
+if(SPVLOC_USE_THREADS)
+  find_package(Threads REQUIRED)
+  target_link_libraries(spvloc INTERFACE Threads::Threads)
+else()
+  target_compile_definitions(spvloc INTERFACE SPVLOC_NO_THREADS)
 endif()
 
 # Image decoding/encoding through Debian's compiled stb, EXIF through libexif (io/exif.hpp).

@@ -12,8 +12,8 @@ if(NOT CMAKE_BUILD_TYPE)
 endif()
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 
-# The library itself, without its tests, tools or OpenMP (one input at a time).
-set(SPVLOC_USE_OPENMP OFF CACHE BOOL "" FORCE)
+# The library itself, without its tests, tools or thread team (one input at a time).
+set(SPVLOC_USE_THREADS OFF CACHE BOOL "" FORCE)
 set(SPVLOC_WITH_STB OFF CACHE BOOL "" FORCE)
 set(SPVLOC_INSTALL OFF CACHE BOOL "" FORCE)
 add_subdirectory(${CMAKE_CURRENT_SOURCE_DIR}/.. spvloc EXCLUDE_FROM_ALL)

@@ -12,7 +12,7 @@ case "${1:-}" in
 "")
   # Tests, benchmarks, formatting, fuzzing (clang), the training package (PyTorch) and batch
   # localization (Dask's distributed scheduler).
-  packages+=(git clang-format doctest-dev libbenchmark-dev libomp-dev pybind11-dev python3-dev
+  packages+=(git clang-format doctest-dev libbenchmark-dev pybind11-dev python3-dev
     python3-numpy python3-torch python3-torchvision python3-pytest python3-yaml clang
     libclang-rt-14-dev python3-distributed)
   ;;

@@ -5,9 +5,6 @@
 # SPVLOC_SKIP_FUZZ=1 or SPVLOC_SKIP_SANITIZE=1 to leave them out. ctest's summary closes the run.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-# ctest runs two tests at once on two cores: sleeping (not spinning) OpenMP workers keep one
-# test's barriers from starving the other.
-export OMP_WAIT_POLICY=${OMP_WAIT_POLICY:-PASSIVE}
 ./scripts/install-deps.sh
 ./scripts/build.sh
 # The fuzz smoke runs a fixed number of inputs from a fixed seed, so it is reproducible.

@@ -150,8 +150,8 @@ class Args {
     std::string without_value_; ///< a last `--key` with nothing after it
 };
 
-/// Applies `--threads N` when given: N in [1, 4 x this machine's CPUs] (libgomp crashes on
-/// absurd counts), else a usage error naming the bound. Absent: every core.
+/// Applies `--threads N` when given: N in [1, 4 x this machine's CPUs] (each thread is a
+/// stack), else a usage error naming the bound. Absent: spvloc::default_thread_count().
 inline void apply_threads(const Args& args) {
     if (!args.has("threads"))
         return;
@@ -208,7 +208,7 @@ joined(std::initializer_list<std::vector<OptionHelp>> parts) {
 
 /// Options shared by several subcommands.
 inline const std::vector<OptionHelp> threads_help{
-    {"--threads N", "worker threads of the network and the renderer (default: every core)"}};
+    {"--threads N", "worker threads of the network and the renderer (default: OMP_NUM_THREADS, else the CPUs this process may use)"}};
 
 /// A subcommand: its usage line, the switches that take no value, its body (returns the exit
 /// code), and what each of its options does (printed by `--help`).

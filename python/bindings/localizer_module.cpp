@@ -95,7 +95,7 @@ PyLocalizer make_localizer(const std::filesystem::path& model,
     if (scene.has_value() == cache.has_value())
         throw py::value_error("Localizer: give exactly one of scene= or cache=");
     if (threads < 0)
-        throw py::value_error("threads: expected >= 0 (0: OpenMP's default), got " +
+        throw py::value_error("threads: expected >= 0 (0: the default thread count), got " +
                               std::to_string(threads));
     if (cache && (grid != "global" || grid_step || height))
         throw py::value_error("grid, grid_step and height set how references are prepared; a "

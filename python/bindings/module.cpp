@@ -103,7 +103,7 @@ PYBIND11_MODULE(spvloc_py, m) {
     py::register_exception<spvloc::error>(m, "Error", PyExc_RuntimeError);
 
     m.def("set_threads", &set_thread_count, py::arg("n"),
-          "Threads of the C++ code (OpenMP); n <= 0 keeps the current setting.");
+          "Threads of the C++ code (its thread team); n <= 0 keeps the current setting.");
     m.def("thread_count", &thread_count);
     m.def(
         "rotation_target",

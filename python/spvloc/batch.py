@@ -154,7 +154,7 @@ def main(argv=None) -> int:
     ap.add_argument("--workers", type=int, default=2,
                     help="worker processes of the local cluster (default 2)")
     ap.add_argument("--threads", type=int, default=1,
-                    help="OpenMP threads per worker for each photo (default 1)")
+                    help="threads per worker for each photo (default 1)")
     ap.add_argument("--model", required=True, help="the network's weights (.safetensors)")
     source = ap.add_mutually_exclusive_group(required=True)
     source.add_argument("--testset", help="a test set folder (spvloc testset)")

@@ -2,7 +2,7 @@
 """Online training data: batches synthesised by the C++ module `spvloc_py`, augmented here.
 
 One call of `spvloc_py.make_batch` generates a whole batch (homes, query photo, reference
-panoramas, viewport masks and boxes, pose targets) with OpenMP and without the GIL; this module
+panoramas, viewport masks and boxes, pose targets) on its thread team and without the GIL; this module
 turns its numpy arrays into torch tensors, applies the reference's query augmentation
 (official-spvloc.md section 5) and ImageNet normalisation, and builds the fixed validation set.
 """
@@ -79,7 +79,7 @@ class DataConfig:
     far_samples: int = 1
     pano_offsets_m: tuple = (1.4, 1.4, 0.3)
     filter_samples: bool = True
-    threads: int = 0  # OpenMP threads of the generator (0: library default)
+    threads: int = 0  # threads of the generator (0: library default)
     # The photo is rendered at photo_size² (0: the query size) and resized to the query size
     # with an antialiased filter, as test crops (320²) are: band-limited like real photos.
     photo_size: int = 0

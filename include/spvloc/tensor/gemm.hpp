@@ -232,7 +232,7 @@ inline void gemm_serial(int m, std::int64_t j0, std::int64_t j1, int k, const fl
 
 /// C (m×n, row stride ldc) = A (m×k, lda) · B (k×n), or C += A·B when `accumulate`. Row-major.
 /// Split over parallel_for by columns when the product is wide, by rows when it is tall; every
-/// part runs single-threaded (Eigen's own OpenMP split collapses on wide shapes).
+/// part runs single-threaded.
 inline void gemm(int m, std::int64_t n, int k, const float* a, std::int64_t lda, const GemmB& b,
                  float* c, std::int64_t ldc, bool accumulate = false) {
     if (m == 0 || n == 0)

@@ -56,7 +56,7 @@ struct Epilogue {
 };
 
 /// Calls fn(i) for the `count` planes of `plane_size` elements each; in parallel only when
-/// the total is big enough to pay for an OpenMP region, in chunks of at least ~16K elements.
+/// the total is big enough to pay for a parallel loop, in chunks of at least ~16K elements.
 template <class Fn> void for_planes(std::int64_t count, std::int64_t plane_size, Fn&& fn) {
     constexpr std::int64_t min_parallel = std::int64_t(1) << 15, min_chunk = std::int64_t(1) << 14;
     if (count * plane_size < min_parallel || count == 1) {
