@@ -4,7 +4,8 @@
 # pose branch on 3, for the mini and paper configurations. Weights and inputs come from the
 # python model (python/tools/make_parity.py). Builds in build-bench-nn (or $BUILD_DIR).
 # The last line is `ratio: X.XX` = our total ms / frozen TorchScript total ms for one paper query
-# against 40 cached panorama features (+ pose on the top 3).
+# against 40 cached panorama features (+ pose on the top 3). BUSY=N runs N single-threaded busy
+# loops beside both sides (a shared machine).
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 build="${BUILD_DIR:-$root/build-bench-nn}"
@@ -21,6 +22,12 @@ data="$build/parity"
 mkdir -p "$data"
 unset OPENBLAS_CORETYPE  # let OpenBLAS pick its AVX-512 kernels (machine-baselines.md section 2)
 ratio_file="$(mktemp)"
+busy_pids=()
+trap 'kill ${busy_pids[@]+"${busy_pids[@]}"} 2>/dev/null || true; rm -f "$ratio_file"' EXIT
+for ((b = 0; b < ${BUSY:-0}; ++b)); do
+  bash -c 'while :; do :; done' &
+  busy_pids+=($!)
+done
 for config in $configs; do
   [ -f "$data/$config.safetensors" ] || PYTHONPATH="$root/python" /usr/bin/python3 \
     "$root/python/tools/make_parity.py" --config "$config" --out "$data" >/dev/null
@@ -37,4 +44,3 @@ if [ -s "$ratio_file" ]; then
 else
   echo "ratio: n/a (the paper configuration was not run)"
 fi
-rm -f "$ratio_file"
