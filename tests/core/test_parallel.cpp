@@ -1,11 +1,10 @@
 // SPDX-License-Identifier: Apache-2.0
 #include <atomic>
 #include <cstdlib>
+#include <sched.h>
 #include <string>
 #include <thread>
 #include <vector>
-
-#include <sched.h>
 
 #include <doctest/doctest.h>
 

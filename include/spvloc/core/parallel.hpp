@@ -69,7 +69,7 @@ inline thread_local bool inside_parallel_for = false;
 /// The process's one team: workers are started on first use and joined at exit; one loop runs
 /// on it at a time (a second caller meanwhile runs its loop alone, serially).
 class ThreadTeam {
-public:
+  public:
     static ThreadTeam& instance() {
         static ThreadTeam team;
         return team;
@@ -100,8 +100,8 @@ public:
         while (int(workers_.size()) < helpers)
             workers_.emplace_back([this, w = int(workers_.size())] { work(w); });
         // At most 2^31 chunks, so the count of chunks left fits the futex word.
-        grain = std::max({grain, std::int64_t(1),
-                          (end - begin) / std::numeric_limits<std::int32_t>::max() + 1});
+        grain = std::max(
+            {grain, std::int64_t(1), (end - begin) / std::numeric_limits<std::int32_t>::max() + 1});
         const std::uint32_t id = generation_.load(std::memory_order_relaxed) + 1;
         {
             std::lock_guard lock(job_mutex_);
@@ -129,7 +129,7 @@ public:
         return true;
     }
 
-private:
+  private:
     ThreadTeam() : size_(default_thread_count()) {}
 
     /// The loop being run; guarded by job_mutex_.
@@ -137,8 +137,8 @@ private:
         void (*call)(void*, std::int64_t) = nullptr;
         void* fn = nullptr;
         std::int64_t next = 0, end = 0, grain = 1;
-        int helpers = 0;       ///< workers 0 … helpers − 1 take part (the team may have more)
-        std::uint32_t id = 0;  ///< the generation that published it
+        int helpers = 0;      ///< workers 0 … helpers − 1 take part (the team may have more)
+        std::uint32_t id = 0; ///< the generation that published it
     };
 
     /// Spins (pausing) for up to ~50 µs until done() holds; false if it did not.
@@ -203,8 +203,8 @@ private:
         }
     }
 
-    std::mutex run_mutex_;                    ///< held by the caller of the running loop
-    std::mutex job_mutex_;                    ///< guards job_ and error_
+    std::mutex run_mutex_; ///< held by the caller of the running loop
+    std::mutex job_mutex_; ///< guards job_ and error_
     Job job_;
     std::exception_ptr error_;
     std::atomic<std::uint32_t> generation_{0}; ///< the newest loop's id; workers wait on it
