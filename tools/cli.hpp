@@ -208,7 +208,8 @@ joined(std::initializer_list<std::vector<OptionHelp>> parts) {
 
 /// Options shared by several subcommands.
 inline const std::vector<OptionHelp> threads_help{
-    {"--threads N", "worker threads of the network and the renderer (default: OMP_NUM_THREADS, else the CPUs this process may use)"}};
+    {"--threads N", "worker threads of the network and the renderer (default: OMP_NUM_THREADS, "
+                    "else the CPUs this process may use)"}};
 
 /// A subcommand: its usage line, the switches that take no value, its body (returns the exit
 /// code), and what each of its options does (printed by `--help`).
