@@ -22,12 +22,9 @@ data="$build/parity"
 mkdir -p "$data"
 unset OPENBLAS_CORETYPE  # let OpenBLAS pick its AVX-512 kernels (machine-baselines.md section 2)
 ratio_file="$(mktemp)"
-busy_pids=()
-trap 'kill ${busy_pids[@]+"${busy_pids[@]}"} 2>/dev/null || true; rm -f "$ratio_file"' EXIT
-for ((b = 0; b < ${BUSY:-0}; ++b)); do
-  bash -c 'while :; do :; done' &
-  busy_pids+=($!)
-done
+source "$root/benchmarks/busy_loops.sh"
+trap 'stop_busy; rm -f "$ratio_file"' EXIT
+start_busy "${BUSY:-0}"
 for config in $configs; do
   [ -f "$data/$config.safetensors" ] || PYTHONPATH="$root/python" /usr/bin/python3 \
     "$root/python/tools/make_parity.py" --config "$config" --out "$data" >/dev/null

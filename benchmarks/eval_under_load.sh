@@ -30,21 +30,14 @@ median_seconds() {
   printf '%s\n' "${times[@]}" | sort -g | sed -n "$(((reps + 1) / 2))p"
 }
 
-pids=()
-stop_busy() {
-  ((${#pids[@]})) && kill "${pids[@]}" 2>/dev/null
-  pids=()
-}
+source benchmarks/busy_loops.sh
 trap stop_busy EXIT
 
 echo "queries: $(($(wc -l <"$data/testset_90_10_10/testset.csv") - 1)), load before: $(cut -d' ' -f1-3 /proc/loadavg), $(nproc) CPUs, threads: ${THREADS:-default}"
 ratio=
 for bin in "${binaries[@]}"; do
   alone=$(median_seconds "$bin")
-  for ((b = 0; b < busy; ++b)); do
-    bash -c 'while :; do :; done' &
-    pids+=($!)
-  done
+  start_busy "$busy"
   loaded=$(median_seconds "$bin")
   stop_busy
   r=$(awk "BEGIN { print $loaded / $alone }")
