@@ -9,6 +9,8 @@
 #   e.g. scripts/paired_runs.sh models/spvloc-mini.resume.pt runs/plain 23500 6.25e-5 23000 \
 #          -- --set data.plain_finish_prob=0.3
 # STEPS and DECAY_STEP are absolute step numbers (the checkpoint's step + the run's length).
+# LEVER_CHECKPOINT=FILE starts the lever arm from FILE instead, e.g. a checkpoint grown into a
+# larger configuration by spvloc_train.grow (the capacity lever; LEVER ARGS may then be empty).
 # The lr is multiplied by train.gamma at DECAY_STEP. The runs are in OUT/{control,lever}.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -24,9 +26,10 @@ module=$(ls -t build*/python/spvloc_py*.so 2>/dev/null | head -n 1)
 [[ -f selection/testset_90_10_10/testset.csv ]] || scripts/make_testset.sh 30000000 selection
 [[ -f validation/testset_90_10_10/testset.csv ]] || scripts/make_testset.sh 40000000 validation
 # Each arm trains from its own copy of the module and the trainer sources (training.sh's reason).
+declare -A start=([control]=$checkpoint [lever]=${LEVER_CHECKPOINT:-$checkpoint})
 for arm in control lever; do
   mkdir -p "$out/$arm/lib"
-  [[ -f "$out/$arm/last.pt" ]] || cp "$checkpoint" "$out/$arm/last.pt"
+  [[ -f "$out/$arm/last.pt" ]] || cp "${start[$arm]}" "$out/$arm/last.pt"
   cp "$module" "$out/$arm/lib/"
   rm -rf "$out/$arm/lib/spvloc_train"
   cp -r python/spvloc_train "$out/$arm/lib/"
@@ -43,9 +46,9 @@ control=$!
 train lever "${lever[@]}" &
 wait "$control" $!
 {
-  echo "paired runs from $checkpoint to step $steps (lr $lr, decay at $decay); lever: ${lever[*]}"
+  echo "paired runs from $checkpoint to step $steps (lr $lr, decay at $decay); lever: ${LEVER_CHECKPOINT:+start from $LEVER_CHECKPOINT }${lever[*]}"
   for arm in control lever; do
-    PYTHONPATH=python /usr/bin/python3 -m spvloc_train.export --config mini "$out/$arm/last.pt" \
+    PYTHONPATH=python /usr/bin/python3 -m spvloc_train.export "$out/$arm/last.pt" \
       "$out/$arm/final.safetensors" >/dev/null
     echo "== $arm: $(grep 'validation at step' "$out/$arm/train.log" | tail -n 1 | cut -c1-110)"
     for protocol in paper recommended; do

@@ -3,7 +3,8 @@
 # background jobs end with it, so the run's resumable checkpoint (weights, Adam, schedule,
 # step, config; one file, replaced) and its log are committed under models/ and resumed from.
 #   scripts/training.sh resume [TRAINER ARGS...]   start or continue it in the background
-#   scripts/training.sh save                       copy its checkpoint and log into models/
+#   scripts/training.sh save                       copy its checkpoint (Adam's moments in bf16:
+#                                                  compact_checkpoint) and log into models/
 # resume: puts the committed checkpoint and log into RUN (default runs/mini6) unless RUN has a
 # newer one, makes the validation set (scripts/make_testset.sh 40000000 validation) if it is
 # missing, copies the built spvloc_py and the spvloc_train sources into RUN/lib (a rebuild or an
@@ -36,11 +37,17 @@ resume)
   ;;
 save)
   [[ -f "$run/last.pt" ]] || { echo "error: $run/last.pt does not exist" >&2; exit 1; }
-  size=$(stat -c %s "$run/last.pt")
-  ((size <= 15 * 1024 * 1024)) || { echo "error: $run/last.pt is $size bytes (> 15 MiB)" >&2; exit 1; }
-  cp "$run/last.pt" "$checkpoint"
+  step=$(PYTHONPATH=python /usr/bin/python3 -c "import sys; from spvloc_train.train import \
+compact_checkpoint; print(compact_checkpoint(sys.argv[1], sys.argv[2]))" "$run/last.pt" "$checkpoint.new")
+  size=$(stat -c %s "$checkpoint.new")
+  if ((size > 15 * 1024 * 1024)); then
+    rm -f "$checkpoint.new"
+    echo "error: $run/last.pt is $size bytes compacted (> 15 MiB)" >&2
+    exit 1
+  fi
+  mv "$checkpoint.new" "$checkpoint"
   cp "$run/train.log" "$log"
-  echo "saved step $(PYTHONPATH=python /usr/bin/python3 -c "import torch, sys; print(torch.load(sys.argv[1], map_location='cpu')['step'])" "$checkpoint") to $checkpoint and $log"
+  echo "saved step $step to $checkpoint ($size bytes, Adam moments in bf16) and $log"
   ;;
 *)
   echo "usage: scripts/training.sh resume [TRAINER ARGS...] | save" >&2

@@ -5,8 +5,9 @@ the training-only `gnn_loss.*` and `num_batches_tracked` entries dropped) and `_
 {"architecture", "query_size", "pano_size", "classes", "format_version"} plus free-form
 provenance strings. Loading a file into a different configuration raises.
 
-CLI: /usr/bin/python3 -m spvloc_train.export --config mini STATE.pt OUT.safetensors
-(STATE.pt: a torch.save'd state dict, or a dict holding one under "state_dict" or "model").
+CLI: /usr/bin/python3 -m spvloc_train.export [--config mini] STATE.pt OUT.safetensors
+(STATE.pt: a torch.save'd state dict, or a dict holding one under "state_dict" or "model";
+--config defaults to the model of a trainer checkpoint's config).
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ from torch import nn
 
 from . import safetensors_io
 from .data import QUERY_NORMALIZATIONS
-from .model import ModelConfig, build_model, get_config
+from .model import CONFIGS, ModelConfig, build_model, get_config
 
 FORMAT_VERSION = "1"
 #: Storage types a weight file may use.
@@ -116,7 +117,8 @@ def _main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("state", help="torch.save'd state dict (or dict with 'state_dict')")
     parser.add_argument("out", help="output .safetensors")
-    parser.add_argument("--config", required=True, choices=["paper", "resnet18", "mini"])
+    parser.add_argument("--config", choices=sorted(CONFIGS),
+                        help="the network's configuration (default: a trainer checkpoint's model)")
     parser.add_argument("--dtype", default="f32", choices=sorted(WEIGHT_DTYPES))
     parser.add_argument("--query-normalization", choices=QUERY_NORMALIZATIONS,
                         help="how the weights expect queries normalised (default: the training "
@@ -130,14 +132,17 @@ def _main(argv=None) -> None:
         for key in ("state_dict", "model"):
             if isinstance(blob, dict) and isinstance(blob.get(key), dict):
                 blob = blob[key]
-        model = build_model(args.config)
+        config = args.config or (run_config or {}).get("model")
+        if config is None:
+            raise ValueError(f"{args.state}: no trainer config in the file; give --config")
+        model = build_model(config)
         load_state_into(model, blob, args.state)
         export_model(model, args.out, WEIGHT_DTYPES[args.dtype], {"source": args.state},
                      normalization)
     except (ValueError, OSError, RuntimeError) as e:
         print(f"error: {e}", file=sys.stderr)
         sys.exit(1)
-    print(f"wrote {args.out} ({args.config}, {args.dtype}, {normalization} query normalisation)")
+    print(f"wrote {args.out} ({config}, {args.dtype}, {normalization} query normalisation)")
 
 
 if __name__ == "__main__":

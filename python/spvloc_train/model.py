@@ -128,7 +128,11 @@ MINI = ModelConfig(
     resnet_blocks=(1, 1, 1, 1),
 )
 
-CONFIGS: Dict[str, ModelConfig] = {c.name: c for c in (PAPER, RESNET18, MINI)}
+#: The mini model with two residual blocks per query stage: the model issue's capacity lever,
+#: grown from a mini file without changing its outputs (spvloc_train.grow).
+MINI_DEEP = dataclasses.replace(MINI, name="mini-deep", resnet_blocks=(2, 2, 2, 2))
+
+CONFIGS: Dict[str, ModelConfig] = {c.name: c for c in (PAPER, RESNET18, MINI, MINI_DEEP)}
 
 
 def get_config(config: str) -> ModelConfig:
@@ -589,7 +593,7 @@ class PerspectiveImageFromLayout(nn.Module):
 
 
 def build_model(config: str) -> PerspectiveImageFromLayout:
-    """The network of the named configuration ("paper", "resnet18", "mini"), default init."""
+    """The network of the named configuration (a key of CONFIGS), default init."""
     return PerspectiveImageFromLayout(get_config(config))
 
 

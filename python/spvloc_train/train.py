@@ -370,6 +370,20 @@ def save_checkpoint(path: str, **state):
     os.replace(tmp, path)
 
 
+def compact_checkpoint(src: str, dst: str) -> int:
+    """Writes `src` (a last.pt) to `dst` with Adam's moments in bfloat16, the committed
+    resumable checkpoint's format: a third smaller, and a resume casts them back to the
+    parameters' fp32 (the moments' relative rounding, 2^-9, is far below their step-to-step
+    change). Returns the checkpoint's step."""
+    ck = torch.load(src, map_location="cpu")
+    for state in ck["optimizer"]["state"].values():
+        for key in ("exp_avg", "exp_avg_sq"):
+            if key in state:
+                state[key] = state[key].to(torch.bfloat16)
+    save_checkpoint(dst, **ck)
+    return int(ck["step"])
+
+
 def export_best(out: str, model, cfg: dict, step: int, metrics: dict):
     """Exports the model to out/best.safetensors with the provenance in its metadata."""
     from .export import export_model

@@ -280,3 +280,27 @@ def test_trained_export_runs_identically_in_the_cpp_runtime(tmp_path):
     r = subprocess.run([exe, "-tc=*mini*"], env=env, capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-2000:]
     assert "1 passed" in r.stdout
+
+
+def test_compact_checkpoint_resumes_with_fp32_moments(tmp_path):
+    """The committed checkpoint's format: Adam's moments stored in bf16, cast back to the
+    parameters' fp32 by a resume, within bf16 rounding of the originals."""
+    torch.manual_seed(0)
+    model = torch.nn.Linear(64, 32)
+    opt = torch.optim.Adam(model.parameters(), lr=1e-3)
+    for _ in range(3):
+        opt.zero_grad()
+        model(torch.randn(8, 64)).square().mean().backward()
+        opt.step()
+    src, dst = str(tmp_path / "last.pt"), str(tmp_path / "compact.pt")
+    train_mod.save_checkpoint(src, model=model.state_dict(), optimizer=opt.state_dict(), step=3)
+    assert train_mod.compact_checkpoint(src, dst) == 3
+    stored = torch.load(dst)["optimizer"]["state"][0]
+    assert stored["exp_avg"].dtype == torch.bfloat16
+    resumed = torch.optim.Adam(model.parameters(), lr=1e-3)
+    resumed.load_state_dict(torch.load(dst)["optimizer"])
+    for p in model.parameters():
+        new, old = resumed.state[p], opt.state[p]
+        assert new["exp_avg_sq"].dtype == torch.float32
+        torch.testing.assert_close(new["exp_avg_sq"], old["exp_avg_sq"], rtol=2**-8, atol=0)
+        torch.testing.assert_close(new["exp_avg"], old["exp_avg"], rtol=2**-8, atol=0)

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Writes the parity data of docs/parity.md: seeded weights, fixed inputs and every stage output.
 
-/usr/bin/python3 python/tools/make_parity.py --config {paper,resnet18,mini} --out DIR [--panos P]
+/usr/bin/python3 python/tools/make_parity.py --config {paper,resnet18,mini,mini-deep} --out DIR [--panos P]
 writes DIR/<config>.safetensors (the state dict, float32, `num_batches_tracked` dropped, with the
 architecture metadata) and DIR/<config>_io.safetensors (inputs and stage outputs, float32).
 """
@@ -17,7 +17,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."
 
 from spvloc_train import safetensors_io  # noqa: E402
 from spvloc_train.export import architecture_metadata  # noqa: E402
-from spvloc_train.model import build_model  # noqa: E402
+from spvloc_train.model import CONFIGS, build_model  # noqa: E402
 
 SEED = 20240924
 IMAGENET_MEAN = (0.485, 0.456, 0.406)
@@ -159,7 +159,7 @@ def make_parity(config: str, out_dir: str, panos: int = 2, fov: float = 1.2):
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description="Write parity data (docs/parity.md).")
-    parser.add_argument("--config", required=True, choices=["paper", "resnet18", "mini"])
+    parser.add_argument("--config", required=True, choices=sorted(CONFIGS))
     parser.add_argument("--out", required=True, help="output directory")
     parser.add_argument("--panos", type=int, default=2, help="number of panoramas P")
     parser.add_argument("--threads", type=int, default=1, help="torch threads")

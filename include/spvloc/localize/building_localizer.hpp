@@ -31,16 +31,19 @@ namespace spvloc::localize {
 template <class Fn> decltype(auto) with_architecture(const io::SafeTensors& weights, Fn&& fn) {
     const auto arch = weights.metadata("architecture");
     if (!arch)
-        throw config_error(weights.path() +
-                           ": no 'architecture' metadata; expected paper, resnet18 or mini");
+        throw config_error(
+            weights.path() +
+            ": no 'architecture' metadata; expected paper, resnet18, mini or mini-deep");
     if (*arch == nn::PaperConfig::name)
         return fn.template operator()<nn::PaperConfig>();
     if (*arch == nn::ResNet18Config::name)
         return fn.template operator()<nn::ResNet18Config>();
     if (*arch == nn::MiniConfig::name)
         return fn.template operator()<nn::MiniConfig>();
+    if (*arch == nn::MiniDeepConfig::name)
+        return fn.template operator()<nn::MiniDeepConfig>();
     throw config_error(weights.path() + ": architecture '" + *arch +
-                       "' is not one of paper, resnet18, mini");
+                       "' is not one of paper, resnet18, mini, mini-deep");
 }
 
 /// Localizes photos and panoramas in one building. Movable, not copyable; calls on one object

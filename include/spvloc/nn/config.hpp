@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: Apache-2.0
 /// @file Compile-time network configurations (docs/networks.md): query-backbone policies, head
-/// widths, and the three shipped presets paper, resnet18 and mini.
+/// widths, and the presets paper, resnet18, mini and mini-deep.
 #pragma once
 
 #include <array>
@@ -92,6 +92,16 @@ struct MiniConfig {
                                    64, {48, 32, 16}, {256, 128, 64}};
 };
 
+/// The mini model with two residual blocks per query stage (the model issue's capacity lever),
+/// grown from a mini file without changing its outputs (`python -m spvloc_train.grow`).
+struct MiniDeepConfig {
+    static constexpr std::string_view name = "mini-deep";
+    using query_backbone = ResNetQuery<ResNetSpec{{16, 32, 64, 128}, {2, 2, 2, 2}}>;
+    static constexpr int query_size = MiniConfig::query_size;
+    static constexpr DenseNetSpec pano = MiniConfig::pano;
+    static constexpr HeadSpec head = MiniConfig::head;
+};
+
 /// Panorama input geometry shared by every configuration (rendered semantic panoramas).
 struct PanoGeometry {
     static constexpr int height = 128, width = 256;
@@ -116,6 +126,6 @@ concept NetworkConfig = requires {
     (C::head.corr_dim > 0);
 
 static_assert(NetworkConfig<PaperConfig> && NetworkConfig<ResNet18Config> &&
-              NetworkConfig<MiniConfig>);
+              NetworkConfig<MiniConfig> && NetworkConfig<MiniDeepConfig>);
 
 } // namespace spvloc::nn

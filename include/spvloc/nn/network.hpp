@@ -52,7 +52,7 @@ concept HasMetadata = requires(const S& s, std::string_view key) {
     { s.metadata(key) } -> std::convertible_to<std::optional<std::string>>;
 };
 
-/// The SPVLoc network for configuration `Config` (PaperConfig, ResNet18Config, MiniConfig).
+/// The SPVLoc network for configuration `Config` (PaperConfig, ResNet18Config, MiniConfig, ...).
 /// Owns its weights (BatchNorms folded where exact) and one workspace sized at construction for
 /// batches of up to `max_batch` panoramas; larger batches are processed in chunks. Not
 /// thread-safe: use one instance per thread.
