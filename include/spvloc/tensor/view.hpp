@@ -5,6 +5,7 @@
 #include <compare>
 #include <cstddef>
 #include <cstdint>
+#include <initializer_list>
 #include <span>
 #include <string>
 #include <type_traits>
@@ -28,9 +29,13 @@ struct Shape4 {
     /// Elements of the whole batch.
     [[nodiscard]] constexpr std::int64_t numel() const noexcept { return chw() * n; }
     /// "(n,c,h,w)" for error messages.
+    /// (Appends only: GCC 12 warns a false -Wrestrict for `"(" + std::string&&`.)
     [[nodiscard]] std::string str() const {
-        return "(" + std::to_string(n) + "," + std::to_string(c) + "," + std::to_string(h) + "," +
-               std::to_string(w) + ")";
+        std::string s(1, '(');
+        for (const int v : {n, c, h, w})
+            s.append(std::to_string(v)).push_back(',');
+        s.back() = ')';
+        return s;
     }
 };
 
