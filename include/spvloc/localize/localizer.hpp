@@ -199,6 +199,7 @@ struct LocalizeResult {
 [[nodiscard]] inline std::vector<Candidate> spaced_candidates(const std::vector<Candidate>& ranked,
                                                               int n, double spacing_m) {
     std::vector<Candidate> picked, passed;
+    picked.reserve(std::size_t(std::max(n, 0)));
     for (const Candidate& c : ranked) {
         if (int(picked.size()) == n)
             break;
@@ -337,11 +338,11 @@ template <nn::NetworkConfig Config> class Localizer {
                                " re-ranks by refinement, but refine_iterations is 0");
         LocalizeResult res;
         const auto t0 = clock::now();
-        const tensor::Tensor<float> input =
-            preprocess_query(image, Config::query_size, net_.query_normalization());
+        preprocess_query(image, Config::query_size, net_.query_normalization(), input_,
+                         input_scratch_);
         res.fov_rad = padded_camera(camera).horizontal_fov_rad();
         const auto t1 = clock::now();
-        net_.encode_query(input.view(), query_);
+        net_.encode_query(input_.view(), query_);
         const auto t2 = clock::now();
         const int p = refs_->size();
         res.scores.assign(std::size_t(p), 0.0f);
@@ -352,33 +353,33 @@ template <nn::NetworkConfig Config> class Localizer {
         // count: the reference repeats the last one instead, which gives the same recalls and
         // (for a large --top) dozens of duplicates. With a candidate spacing the pose head runs
         // on a larger pool, and the spaced candidates are picked from its estimates.
-        std::vector<int> order(static_cast<std::size_t>(p), 0);
-        std::iota(order.begin(), order.end(), 0);
-        std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
-            return res.scores[std::size_t(a)] > res.scores[std::size_t(b)];
-        });
         const int n = std::min(options.top_n, p);
         const int pool = options.candidate_spacing_m > 0.0
                              ? std::max(n, std::min(p, candidate_pool_factor * n))
                              : n;
-        std::vector<int> pooled;
-        for (int i = 0; i < pool; ++i)
-            pooled.push_back(order[std::size_t(i)]);
-        gather(pooled);
+        order_.resize(std::size_t(p));
+        std::iota(order_.begin(), order_.end(), 0);
+        std::partial_sort(order_.begin(), order_.begin() + pool, order_.end(), [&](int a, int b) {
+            // ties by index: the stable order, without stable_sort's buffer
+            const float sa = res.scores[std::size_t(a)], sb = res.scores[std::size_t(b)];
+            return sa > sb || (sa == sb && a < b);
+        });
+        order_.resize(std::size_t(pool)); // the pool, best first
+        gather(order_);
         net_.correlate(query_, selected_.view(), nullptr, r_star_, r_star_up_);
         net_.pose(r_star_up_, float(res.fov_rad), pose_out_);
-        std::vector<Candidate> ranked;
+        ranked_.clear();
         for (int i = 0; i < pool; ++i) {
             Candidate c;
-            c.reference_index = pooled[std::size_t(i)];
+            c.reference_index = order_[std::size_t(i)];
             c.score = res.scores[std::size_t(c.reference_index)];
             c.delta_t_m = row(pose_out_.delta_t, i);
             c.log_q = row(pose_out_.log_q, i);
             c.pose = geometry::pose_from_network(
                 c.log_q, refs_->positions_m[std::size_t(c.reference_index)], c.delta_t_m);
-            ranked.push_back(c);
+            ranked_.push_back(c);
         }
-        res.candidates = spaced_candidates(ranked, n, options.candidate_spacing_m);
+        res.candidates = spaced_candidates(ranked_, n, options.candidate_spacing_m);
         res.pose = res.candidates.front().pose;
         const auto t4 = clock::now();
         if (options.viewport_box || options.viewport_mask)
@@ -453,14 +454,16 @@ template <nn::NetworkConfig Config> class Localizer {
     /// are the first entries of the last correlate().
     void viewport(const LocalizeOptions& options, LocalizeResult& res) {
         const auto s = r_star_.shape4(), su = r_star_up_.shape4();
-        tensor::Tensor<float> rs(tensor::Shape4{1, s.c, s.h, s.w});
-        tensor::Tensor<float> ru(tensor::Shape4{1, su.c, su.h, su.w});
+        auto& rs = viewport_r_star_;
+        auto& ru = viewport_r_star_up_;
+        rs.resize(tensor::Shape4{1, s.c, s.h, s.w});
+        ru.resize(tensor::Shape4{1, su.c, su.h, su.w});
         std::copy_n(r_star_.data(), rs.size(), rs.data());
         std::copy_n(r_star_up_.data(), ru.size(), ru.data());
         if (options.viewport_box) {
-            tensor::Tensor<float, 3> cls, reg, boxes;
-            net_.heads(ru, cls, reg);
-            net_.decode_boxes(reg, boxes);
+            auto &cls = cls_, &boxes = boxes_;
+            net_.heads(ru, cls, reg_);
+            net_.decode_boxes(reg_, boxes);
             int best = 0;
             for (int a = 1; a < Network::anchor_count; ++a)
                 if (cls.data()[2 * a + 1] > cls.data()[2 * best + 1])
@@ -468,7 +471,7 @@ template <nn::NetworkConfig Config> class Localizer {
             std::copy_n(boxes.data() + 4 * best, 4, res.box_px.begin());
         }
         if (options.viewport_mask) {
-            tensor::Tensor<float> logits;
+            auto& logits = mask_logits_;
             net_.mask(rs, logits);
             res.mask.resize(logits.size());
             for (std::size_t i = 0; i < logits.size(); ++i)
@@ -483,13 +486,21 @@ template <nn::NetworkConfig Config> class Localizer {
         const bool calibrated = confidence_ && confidence_->pipeline == pipeline_key(options);
         for (Candidate& c : res.candidates) {
             const double own = ranking_score(c, options);
-            std::vector<double> elsewhere; // ranking scores of the candidates at other places
-            for (const Candidate& o : res.candidates)
-                if ((o.final_pose().position_m() - c.final_pose().position_m()).head<2>().norm() >=
+            // The two best ranking scores of the candidates at other places (a missing
+            // competitor scores 0).
+            std::array<double, 2> elsewhere{0.0, 0.0};
+            int found = 0;
+            for (const Candidate& o : res.candidates) {
+                if ((o.final_pose().position_m() - c.final_pose().position_m()).head<2>().norm() <
                     distinct_place_m)
-                    elsewhere.push_back(ranking_score(o, options));
-            std::sort(elsewhere.rbegin(), elsewhere.rend());
-            elsewhere.resize(2, 0.0); // a missing competitor scores 0
+                    continue;
+                const double v = ranking_score(o, options);
+                if (found == 0 || v > elsewhere[0])
+                    elsewhere = {v, elsewhere[0]};
+                else if (found == 1 || v > elsewhere[1])
+                    elsewhere[1] = v;
+                ++found;
+            }
             c.confidence_features = {own, own - elsewhere[0], own - elsewhere[1]};
             if (calibrated)
                 c.confidence = (*confidence_)(c.confidence_features);
@@ -574,7 +585,14 @@ template <nn::NetworkConfig Config> class Localizer {
     nn::QueryFeatures query_;
     nn::PoseOutputs pose_out_;
     tensor::Tensor<float> selected_, r_star_, r_star_up_, pano_, embedding_, layout_;
-    std::vector<std::uint8_t> decoded_;         ///< the query's decoded classes (verify)
+    std::vector<std::uint8_t> decoded_; ///< the query's decoded classes (verify)
+    // Per-query buffers kept between queries, so that a query allocates only its result.
+    tensor::Tensor<float> input_; ///< the preprocessed photo
+    QueryScratch input_scratch_;
+    std::vector<int> order_;        ///< references by score; then the pool, best first
+    std::vector<Candidate> ranked_; ///< the pool's candidates, best first
+    tensor::Tensor<float> viewport_r_star_, viewport_r_star_up_, mask_logits_;
+    tensor::Tensor<float, 3> cls_, reg_, boxes_;
     std::optional<ConfidenceModel> confidence_; ///< from the weights' metadata
 };
 

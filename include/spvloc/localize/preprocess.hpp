@@ -37,13 +37,13 @@ struct ResampleTaps {
     int max_taps = 0;
 };
 
-/// Filter taps resampling `in_size` samples to `out_size` (both positive).
-[[nodiscard]] inline ResampleTaps resample_taps(int in_size, int out_size) {
+/// Filter taps resampling `in_size` samples to `out_size` (both positive), written into `t`
+/// (its buffers are reused).
+inline void resample_taps(int in_size, int out_size, ResampleTaps& t) {
     SPVLOC_ASSERT(in_size > 0 && out_size > 0);
     const double scale = double(in_size) / out_size;
     const double filter_scale = std::max(scale, 1.0);
     const double support = filter_scale; // bilinear support 1, scaled when downsampling
-    ResampleTaps t;
     t.max_taps = int(std::ceil(support)) * 2 + 1;
     t.first.resize(std::size_t(out_size));
     t.count.resize(std::size_t(out_size));
@@ -52,19 +52,26 @@ struct ResampleTaps {
         const double centre = (o + 0.5) * scale;
         const int lo = std::max(int(centre - support + 0.5), 0);
         const int hi = std::min(int(centre + support + 0.5), in_size);
-        double total = 0.0;
-        std::vector<double> w;
-        for (int i = lo; i < hi; ++i) {
+        // Two passes over the taps (their sum, then each tap over it): no buffer per pixel.
+        const auto tap = [&](int i) {
             const double x = std::abs((i - centre + 0.5) / filter_scale);
-            w.push_back(x < 1.0 ? 1.0 - x : 0.0);
-            total += w.back();
-        }
+            return x < 1.0 ? 1.0 - x : 0.0;
+        };
+        double total = 0.0;
+        for (int i = lo; i < hi; ++i)
+            total += tap(i);
         t.first[std::size_t(o)] = lo;
-        t.count[std::size_t(o)] = int(w.size());
-        for (std::size_t k = 0; k < w.size(); ++k)
-            t.weights[std::size_t(o) * std::size_t(t.max_taps) + k] =
-                float(total > 0.0 ? w[k] / total : 0.0);
+        t.count[std::size_t(o)] = std::max(hi - lo, 0);
+        float* w = t.weights.data() + std::size_t(o) * std::size_t(t.max_taps);
+        for (int i = lo; i < hi; ++i)
+            w[i - lo] = float(total > 0.0 ? tap(i) / total : 0.0);
     }
+}
+
+/// resample_taps into a new ResampleTaps.
+[[nodiscard]] inline ResampleTaps resample_taps(int in_size, int out_size) {
+    ResampleTaps t;
+    resample_taps(in_size, out_size, t);
     return t;
 }
 
@@ -90,6 +97,12 @@ struct SquarePadding {
     return geometry::PinholeCamera::from_k(k, p.side, p.side);
 }
 
+/// Buffers of preprocess_query that a caller keeps between photos.
+struct QueryScratch {
+    ResampleTaps taps;
+    std::vector<float> mid; ///< the first pass's output, 3 × min(W, H) × size
+};
+
 /// The network input (1, 3, size, size) of an 8-bit RGB photo: zero-padded to a centred square,
 /// antialiased resize, normalised as `normalization` says. per_image standardises each channel
 /// over the photo's part of the resized square (all of it for a square photo, as the training
@@ -97,9 +110,11 @@ struct SquarePadding {
 /// padding value directly, along the photo's longer side first, so memory beyond the photo is
 /// O(min(W, H) · size) for any aspect ratio.
 /// Throws shape_error for an empty or non-RGB image.
-[[nodiscard]] inline tensor::Tensor<float>
-preprocess_query(const geometry::ImageU8& image, int size,
-                 nn::QueryNormalization normalization = nn::QueryNormalization::imagenet) {
+/// This form writes into `out` and keeps its buffers in `scratch`: once they have grown to a
+/// photo size, preprocessing another photo of that size allocates nothing (the Localizer's).
+inline void preprocess_query(const geometry::ImageU8& image, int size,
+                             nn::QueryNormalization normalization, tensor::Tensor<float>& out_t,
+                             QueryScratch& scratch) {
     if (image.width <= 0 || image.height <= 0 || image.channels != 3 ||
         image.pixels.size() != std::size_t(image.width) * std::size_t(image.height) * 3)
         throw shape_error("query image: " + std::to_string(image.height) + "x" +
@@ -134,10 +149,12 @@ preprocess_query(const geometry::ImageU8& image, int size,
         const std::uint8_t v = tall ? image.at(r, c, int(ch)) : image.at(c, r, int(ch));
         return (v / 255.0f - offset[ch]) * scale[ch];
     };
-    const ResampleTaps taps = resample_taps(pad.side, size);
+    ResampleTaps& taps = scratch.taps;
+    resample_taps(pad.side, size, taps);
     const std::size_t n_out = std::size_t(size) * std::size_t(size);
     // Along the rows of the photo (padded rows are `fill` after it).
-    std::vector<float> mid(3 * std::size_t(rows) * std::size_t(size));
+    std::vector<float>& mid = scratch.mid;
+    mid.resize(3 * std::size_t(rows) * std::size_t(size));
     for (int r = 0; r < rows; ++r)
         for (int o = 0; o < size; ++o) {
             const float* wt = taps.weights.data() + std::size_t(o) * std::size_t(taps.max_taps);
@@ -152,8 +169,9 @@ preprocess_query(const geometry::ImageU8& image, int size,
                     std::size_t(o)] = acc[ch];
         }
     // Across them.
-    tensor::Tensor<float> t(tensor::Shape4{1, 3, size, size});
-    float* out = t.data();
+    out_t.resize(tensor::Shape4{1, 3, size, size});
+    float* out = out_t.data();
+    std::fill_n(out, out_t.size(), 0.0f);
     for (std::size_t ch = 0; ch < 3; ++ch)
         for (int o = 0; o < size; ++o) {
             float* dst = out + ch * n_out + std::size_t(o) * std::size_t(size);
@@ -202,7 +220,16 @@ preprocess_query(const geometry::ImageU8& image, int size,
                 p[i] = (p[i] - float(mean)) * inv;
         }
     }
-    return t;
+}
+
+/// preprocess_query into a new tensor.
+[[nodiscard]] inline tensor::Tensor<float>
+preprocess_query(const geometry::ImageU8& image, int size,
+                 nn::QueryNormalization normalization = nn::QueryNormalization::imagenet) {
+    tensor::Tensor<float> out;
+    QueryScratch scratch;
+    preprocess_query(image, size, normalization, out, scratch);
+    return out;
 }
 
 } // namespace spvloc::localize
