@@ -18,31 +18,8 @@
 #include <spvloc/render/photo.hpp>
 #include <spvloc/scene/synth.hpp>
 
+#include "localize/alloc_count.hpp"
 #include "localize/synthetic_weights.hpp"
-
-/// Allocations through operator new while `counting` (the localize loop): what a query
-/// allocates once its Localizer's workspace exists (Eigen's aligned buffers use malloc and
-/// are not counted; the workspace's tensors are).
-namespace alloc_count {
-std::atomic<bool> counting{false};
-std::atomic<std::int64_t> calls{0}, bytes{0};
-} // namespace alloc_count
-
-void* operator new(std::size_t n) {
-    if (alloc_count::counting.load(std::memory_order_relaxed)) {
-        alloc_count::calls.fetch_add(1, std::memory_order_relaxed);
-        alloc_count::bytes.fetch_add(std::int64_t(n), std::memory_order_relaxed);
-    }
-    if (void* p = std::malloc(n ? n : 1))
-        return p;
-    throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept {
-    std::free(p);
-}
-void operator delete(void* p, std::size_t) noexcept {
-    std::free(p);
-}
 
 namespace {
 

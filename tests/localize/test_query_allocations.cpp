@@ -2,10 +2,6 @@
 /// A query allocates only its result once its Localizer has run one query: the workspace,
 /// the preprocessing buffers and the ranking buffers are kept between queries
 /// (docs/runtime.md; spvloc_bench_localize measures the same for 10 … 1,000 references).
-#include <atomic>
-#include <cstdlib>
-#include <new>
-
 #include <doctest/doctest.h>
 
 #include <spvloc/geometry/query_rotation.hpp>
@@ -13,27 +9,8 @@
 #include <spvloc/render/photo.hpp>
 #include <spvloc/scene/synth.hpp>
 
+#include "localize/alloc_count.hpp"
 #include "localize/synthetic_weights.hpp"
-
-namespace {
-/// operator new calls while `counting` is set (this executable's only replacement).
-std::atomic<bool> counting{false};
-std::atomic<long> calls{0};
-} // namespace
-
-void* operator new(std::size_t n) {
-    if (counting.load(std::memory_order_relaxed))
-        calls.fetch_add(1, std::memory_order_relaxed);
-    if (void* p = std::malloc(n ? n : 1))
-        return p;
-    throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept {
-    std::free(p);
-}
-void operator delete(void* p, std::size_t) noexcept {
-    std::free(p);
-}
 
 TEST_SUITE("localize") {
     TEST_CASE("a query allocates only its result (scores and candidates) after the first") {
@@ -50,13 +27,13 @@ TEST_SUITE("localize") {
             geometry::query_pose(home.panoramas.front().position_m, {0.7, 0.0, 0.0}), camera);
         const auto count = [&](const localize::LocalizeOptions& options) {
             const auto first = loc.localize(photo, camera, options);
-            calls = 0;
-            counting = true;
+            alloc_count::calls = 0;
+            alloc_count::counting = true;
             const auto second = loc.localize(photo, camera, options);
-            counting = false;
+            alloc_count::counting = false;
             CHECK(second.pose.position_m().isApprox(first.pose.position_m()));
             CHECK(second.scores == first.scores);
-            return calls.load();
+            return alloc_count::calls.load();
         };
         localize::LocalizeOptions paper; // the paper's protocol: top 3, nothing else
         CHECK(count(paper) <= 2);        // res.scores and res.candidates
