@@ -285,10 +285,13 @@ PYBIND11_MODULE(spvloc_py, m) {
            double furnished_prob, double capture_min_m, double capture_max_m, int near_samples,
            int far_samples, const std::vector<double>& offsets_m, bool filter_samples, int threads,
            int photo_size, double fov_focus_prob, const std::vector<double>& fov_focus_deg,
-           int home_max_rooms, double plain_finish_prob) {
+           int home_max_rooms, double plain_finish_prob, double fill_light_prob,
+           double fill_light_max) {
             render::TrainingSampleOptions o;
             o.home_max_rooms = home_max_rooms;
             o.plain_finish_prob = plain_finish_prob;
+            o.fill_light_prob = fill_light_prob;
+            o.fill_light_max = float(fill_light_max);
             o.query_size = query_size;
             o.photo_size = photo_size;
             o.fov_focus_prob = fov_focus_prob;
@@ -358,7 +361,8 @@ PYBIND11_MODULE(spvloc_py, m) {
         py::arg("threads") = 0, py::arg("photo_size") = 0, py::arg("fov_focus_prob") = 0.0,
         py::arg("fov_focus_deg") = std::vector<double>{75.0, 105.0},
         py::arg("home_max_rooms") = scene::SynthOptions{}.max_rooms,
-        py::arg("plain_finish_prob") = 0.0,
+        py::arg("plain_finish_prob") = 0.0, py::arg("fill_light_prob") = 0.0,
+        py::arg("fill_light_max") = 1.0,
         "Synthesises a training batch (one sample per home seed) without the GIL; returns a dict "
         "of numpy arrays (see docs/training.md).");
 }

@@ -90,6 +90,11 @@ class DataConfig:
     # Share of training homes redrawn in the plain finish of real apartments (white paint,
     # painted doors, light floors; scene::apply_plain_finish), decided per home seed.
     plain_finish_prob: float = 0.0
+    # Share of query photos with extra bounce light drawn from [0, fill_light_max]
+    # (render::PhotoOptions::fill_light): real interiors are lit more evenly than our lamps
+    # and windows light them, and the network must not read the room from its shading.
+    fill_light_prob: float = 0.0
+    fill_light_max: float = 1.0
     # Queries per home in a batch: batch_size / queries_per_home homes, so that each query
     # also meets the other queries' panoramas of other rooms (wrong-room negatives).
     queries_per_home: int = 1
@@ -127,7 +132,9 @@ def sampler_options(data: DataConfig, query_size: int, pano_size=(128, 256), tra
                 fov_focus_prob=float(data.fov_focus_prob),
                 fov_focus_deg=tuple(float(v) for v in data.fov_focus_deg),
                 home_max_rooms=int(data.home_max_rooms),
-                plain_finish_prob=float(data.plain_finish_prob))
+                plain_finish_prob=float(data.plain_finish_prob),
+                fill_light_prob=float(data.fill_light_prob),
+                fill_light_max=float(data.fill_light_max))
 
 
 class QueryAugmentation:

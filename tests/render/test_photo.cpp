@@ -55,6 +55,42 @@ TEST_CASE("photo panorama: deterministic per seed, bright window, furniture occl
     CHECK_THROWS_AS((void)renderer.panorama({-1, 1, 1}), spvloc::config_error);
 }
 
+TEST_CASE("fill light brightens every surface, and none renders as before") {
+    const auto scene = spvloc::test::two_rooms();
+    const spvloc::render::PhotoRenderer renderer(scene);
+    const Eigen::Vector3d cam(2, 1.5, 1.3);
+    spvloc::render::PhotoOptions o;
+    o.seed = 3;
+    o.noise_sigma_max = 0.0f;
+    o.camera_variation = false;
+    const auto base = renderer.panorama(cam, 128, 64, o);
+    o.fill_light = 0.0f;
+    CHECK(renderer.panorama(cam, 128, 64, o).pixels == base.pixels);
+    o.fill_light = 0.3f;
+    const auto filled = renderer.panorama(cam, 128, 64, o);
+    o.fill_light = 0.6f;
+    const auto more = renderer.panorama(cam, 128, 64, o);
+    // Mean over a band of rows (the top band sees the ceiling, the bottom one the floor),
+    // leaving out the glowing lamp fixture, which no light changes.
+    const auto mean = [&](const spvloc::geometry::ImageU8& img, int r0, int r1) {
+        double sum = 0;
+        int n = 0;
+        for (int r = r0; r < r1; ++r)
+            for (int c = 0; c < img.width; ++c)
+                for (int k = 0; k < 3; ++k)
+                    if (base.at(c, r, k) < 250) {
+                        sum += img.at(c, r, k);
+                        ++n;
+                    }
+        return sum / std::max(n, 1);
+    };
+    for (const auto& [r0, r1] : {std::pair{2, 12}, std::pair{26, 38}, std::pair{52, 62}}) {
+        CAPTURE(r0);
+        CHECK(mean(filled, r0, r1) > 1.05 * mean(base, r0, r1));
+        CHECK(mean(more, r0, r1) > mean(filled, r0, r1));
+    }
+}
+
 TEST_CASE("photo perspective view matches the panorama's content") {
     const auto scene = spvloc::test::two_rooms();
     const spvloc::render::PhotoRenderer renderer(scene);

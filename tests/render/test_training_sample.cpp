@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: Apache-2.0
 /// @file Tests of the training-sample synthesis (filter, valid yaw, sample invariants, batches).
+#include <algorithm>
 #include <cmath>
 #include <vector>
 
@@ -143,6 +144,46 @@ TEST_CASE("training samples: supersampled photo, FoV focus, wider homes") {
         wide += int(render::TrainingHome(s, 20).scene().rooms.size());
     }
     CHECK(wide > small + 20);
+}
+
+TEST_CASE("fill light changes the photos only, for the requested share of them") {
+    render::TrainingSampleOptions o = small_options(16);
+    const std::vector<std::uint64_t> seeds{3, 3, 8, 8, 11, 11, 12, 12};
+    const render::TrainingBatch plain = render::make_training_batch(seeds, 1, o);
+    o.fill_light_prob = 1.0;
+    const render::TrainingBatch filled = render::make_training_batch(seeds, 1, o);
+    CHECK(filled.query_position_m == plain.query_position_m);
+    CHECK(filled.query_semantic == plain.query_semantic);
+    CHECK(filled.pano_semantic == plain.pano_semantic);
+    const std::size_t per_photo = plain.query_rgb.size() / seeds.size();
+    int brighter = 0;
+    for (std::size_t i = 0; i < seeds.size(); ++i) {
+        double a = 0, b = 0;
+        for (std::size_t k = i * per_photo; k < (i + 1) * per_photo; ++k) {
+            a += plain.query_rgb[k];
+            b += filled.query_rgb[k];
+        }
+        brighter += b > a;
+    }
+    CHECK(brighter >= 7); // every photo draws its own fill in [0, 1]: one may be near 0
+    o.fill_light_prob = 0.5;
+    const render::TrainingBatch half = render::make_training_batch(seeds, 1, o);
+    int unchanged = 0;
+    for (std::size_t i = 0; i < seeds.size(); ++i)
+        unchanged += std::equal(half.query_rgb.begin() + std::ptrdiff_t(i * per_photo),
+                                half.query_rgb.begin() + std::ptrdiff_t((i + 1) * per_photo),
+                                plain.query_rgb.begin() + std::ptrdiff_t(i * per_photo));
+    CHECK(unchanged > 0);
+    CHECK(unchanged < int(seeds.size()));
+    for (double bad : {-0.1, 1.5, std::nan("")}) {
+        o.fill_light_prob = bad;
+        CHECK_THROWS_WITH_AS((void)render::make_training_batch(seeds, 1, o),
+                             doctest::Contains("fill_light_prob must lie in [0, 1]"), config_error);
+    }
+    o.fill_light_prob = 0.5;
+    o.fill_light_max = -1.0f;
+    CHECK_THROWS_WITH_AS((void)render::make_training_batch(seeds, 1, o),
+                         doctest::Contains("fill_light_max must lie in [0, 10]"), config_error);
 }
 
 TEST_CASE("the plain finish is decided per home seed with the requested share") {

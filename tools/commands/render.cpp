@@ -45,7 +45,7 @@ std::pair<int, int> parse_size(const std::string& text) {
 
 int run(const Args& args) {
     args.allow_only({"at", "kind", "size", "yaw", "pitch", "roll", "fov", "out", "extent", "empty",
-                     "seed", "help"});
+                     "seed", "fill-light", "help"});
     if (args.positional().size() != 1)
         throw usage_error("expected one SCENE (folder or annotation_3d.json)");
     const std::string kind = args.str("kind", "semantic");
@@ -86,9 +86,14 @@ int run(const Args& args) {
         spvloc::render::PhotoOptions options;
         options.seed = std::uint64_t(args.integer("seed", 0));
         options.furnished = !args.flag("empty");
+        options.fill_light = float(args.number("fill-light", 0.0));
+        if (!(options.fill_light >= 0.0f && options.fill_light <= 10.0f))
+            throw usage_error("--fill-light must lie in [0, 10], got " + args.str("fill-light"));
         img = perspective ? renderer.perspective(*pose, *camera, options)
                           : renderer.panorama(position, width, height, options);
     } else {
+        if (args.has("fill-light"))
+            throw usage_error("--fill-light applies to --kind rgb only");
         const spvloc::render::SceneRenderer renderer(scene);
         const spvloc::render::Channels channels{kind == "semantic", kind == "depth",
                                                 kind == "normal"};
@@ -108,7 +113,7 @@ int run(const Args& args) {
 const spvloc::cli::Registrar registrar{
     "render",
     {"render SCENE --at X,Y,Z [--kind semantic|depth|normal|rgb] [--yaw D --pitch D --roll D "
-     "--fov D] [--size HxW] [--extent room|home] [--empty] [--seed N] --out F.png",
+     "--fov D] [--size HxW] [--extent room|home] [--empty] [--seed N] [--fill-light L] --out F.png",
      "render a panorama or perspective view of a scene (metres, degrees)",
      {"help", "empty"},
      run,
@@ -124,6 +129,8 @@ const spvloc::cli::Registrar registrar{
                              "(default for rgb)"},
       {"--empty", "rgb without furniture"},
       {"--seed N", "rgb sensor-noise seed"},
+      {"--fill-light L", "rgb extra bounce light from every direction (default 0, the base "
+                         "ambient is 0.2): evenly lit interiors"},
       {"--out F.png", "the image to write"}}}};
 
 /// `spvloc synth` post-step: RGB panoramas (512×1024, as Structured3D's) of every panorama

@@ -39,6 +39,9 @@ struct PhotoOptions {
     float ao_radius_m = 0.5f;      ///< occluders farther than this do not darken
     bool camera_variation = true;  ///< random exposure and white balance from `seed`
     float noise_sigma_max = 0.02f; ///< sensor noise σ is drawn from [0, this] (display units)
+    /// Extra bounce light from every direction (linear units; the base ambient is 0.2): real
+    /// interiors are lit by many bounces, so their ceilings and shaded walls are bright.
+    float fill_light = 0.0f;
 };
 
 namespace detail {
@@ -616,7 +619,8 @@ class PhotoRenderer {
             }
             ao = 1.0f - 0.45f * float(blocked) / float(o.ao_rays);
         }
-        light += Eigen::Vector3f(0.2f, 0.2f, 0.21f) * ao;
+        light +=
+            (Eigen::Vector3f(0.2f, 0.2f, 0.21f) + Eigen::Vector3f::Constant(o.fill_light)) * ao;
         // One lamp and one window per pixel, picked at random and weighted by their count: two
         // shadow rays per pixel however many lights a room has.
         const auto pick = [&](std::size_t count, std::uint64_t salt) {

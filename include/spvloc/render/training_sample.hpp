@@ -71,6 +71,12 @@ struct TrainingSampleOptions {
     /// Probability that a training home is redrawn in the plain finish of real apartments
     /// (scene::apply_plain_finish; decided per home seed); 0 keeps the generator's palette.
     double plain_finish_prob = 0;
+    /// Probability that a query photo gets extra bounce light (PhotoOptions::fill_light, drawn
+    /// uniformly from [0, fill_light_max]): real interiors are lit more evenly than the photo
+    /// renderer's lamps and windows light them. Decided from the photo's seed, so the poses
+    /// and panoramas of a sample do not depend on it.
+    double fill_light_prob = 0;
+    float fill_light_max = 1.0f;
 };
 
 /// One reference panorama of a sample.
@@ -308,6 +314,8 @@ inline bool inside_height(const TrainingHome& home, double z) {
     PhotoOptions photo = o.photo;
     photo.seed = std::uint64_t(rng.unit() * 0x1.0p53);
     photo.furnished = s.furnished;
+    if (o.fill_light_prob > 0 && detail::hash01(photo.seed, 0xf111) < o.fill_light_prob)
+        photo.fill_light = o.fill_light_max * detail::hash01(photo.seed, 0xf112);
     const int photo_size = o.photo_size > 0 ? o.photo_size : o.query_size;
     s.rgb = home.photo().perspective(
         s.pose, geometry::PinholeCamera::from_fov(s.fov_rad, photo_size, photo_size), photo);
@@ -402,6 +410,12 @@ struct TrainingBatch {
     if (!(o.plain_finish_prob >= 0.0 && o.plain_finish_prob <= 1.0))
         throw config_error("training batch: plain_finish_prob must lie in [0, 1], got " +
                            std::to_string(o.plain_finish_prob));
+    if (!(o.fill_light_prob >= 0.0 && o.fill_light_prob <= 1.0))
+        throw config_error("training batch: fill_light_prob must lie in [0, 1], got " +
+                           std::to_string(o.fill_light_prob));
+    if (!(o.fill_light_max >= 0.0f && o.fill_light_max <= 10.0f))
+        throw config_error("training batch: fill_light_max must lie in [0, 10], got " +
+                           std::to_string(o.fill_light_max));
     std::vector<std::uint64_t> unique(home_seeds.begin(), home_seeds.end());
     std::sort(unique.begin(), unique.end());
     unique.erase(std::unique(unique.begin(), unique.end()), unique.end());
