@@ -6,6 +6,7 @@
 #include <spvloc/core/error.hpp>
 #include <spvloc/core/file.hpp>
 #include <spvloc/core/parallel.hpp>
+#include <spvloc/core/rng.hpp>
 #include <spvloc/core/simd.hpp>
 #include <spvloc/core/units.hpp>
 #include <spvloc/version.hpp>

@@ -24,9 +24,13 @@ void* operator new(std::size_t n) {
         return p;
     throw std::bad_alloc();
 }
+// GCC sees free() of what its built-in idea of operator new returned; here new is malloc.
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
 void operator delete(void* p) noexcept {
     std::free(p);
 }
 void operator delete(void* p, std::size_t) noexcept {
     std::free(p);
 }
+#pragma GCC diagnostic pop

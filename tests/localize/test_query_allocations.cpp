@@ -2,6 +2,8 @@
 /// A query allocates only its result once its Localizer has run one query: the workspace,
 /// the preprocessing buffers and the ranking buffers are kept between queries
 /// (docs/runtime.md; spvloc_bench_localize measures the same for 10 … 1,000 references).
+/// It runs on one thread: each worker makes its thread-local GEMM buffers the first time it
+/// runs a product of a size, and which worker runs which chunk changes between queries.
 #include <doctest/doctest.h>
 
 #include <spvloc/geometry/query_rotation.hpp>
@@ -16,6 +18,11 @@ TEST_SUITE("localize") {
     TEST_CASE("a query allocates only its result (scores and candidates) after the first") {
         using namespace spvloc;
         using Mini = nn::MiniConfig;
+        struct OneThread { // restores the team's size however the test ends
+            int before = thread_count();
+            OneThread() { set_thread_count(1); }
+            ~OneThread() { set_thread_count(before); }
+        } one_thread;
         const scene::Scene home = scene::generate_home(5);
         const render::SceneRenderer renderer(home);
         const auto w = testing::random_weights<Mini>(3);

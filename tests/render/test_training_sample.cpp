@@ -42,7 +42,7 @@ TEST_CASE("class fractions and the reference batch filter") {
 TEST_CASE("training samples: ranges, references, viewport invariants, determinism") {
     const render::TrainingHome home(5);
     render::TrainingSampleOptions o = small_options(48);
-    scene::SynthRng rng_a(17), rng_b(17);
+    Rng rng_a(17), rng_b(17);
     const render::TrainingSample a = render::make_training_sample(home, rng_a, o);
     const render::TrainingSample b = render::make_training_sample(home, rng_b, o);
     CHECK(a.rgb.pixels == b.rgb.pixels);
@@ -108,7 +108,7 @@ TEST_CASE("training batches do not depend on the thread count") {
 TEST_CASE("training samples: supersampled photo, FoV focus, wider homes") {
     const render::TrainingHome home(5);
     render::TrainingSampleOptions o = small_options(32);
-    scene::SynthRng rng_a(3), rng_b(3);
+    Rng rng_a(3), rng_b(3);
     const render::TrainingSample plain = render::make_training_sample(home, rng_a, o);
     o.photo_size = 80;
     const render::TrainingSample big = render::make_training_sample(home, rng_b, o);
@@ -123,7 +123,7 @@ TEST_CASE("training samples: supersampled photo, FoV focus, wider homes") {
     o.fov_focus_prob = 1.0;
     o.fov_focus_min_deg = 85;
     o.fov_focus_max_deg = 95;
-    scene::SynthRng rng(9);
+    Rng rng(9);
     for (int i = 0; i < 8; ++i) {
         const double fov = rad_to_deg(render::make_training_sample(home, rng, o).fov_rad);
         CHECK(fov >= 85.0 - 1e-9);

@@ -39,6 +39,7 @@
 
 #include <spvloc/core/error.hpp>
 #include <spvloc/core/file.hpp>
+#include <spvloc/core/rng.hpp>
 #include <spvloc/core/units.hpp>
 #include <spvloc/geometry/perspective_crop.hpp>
 #include <spvloc/geometry/pinhole.hpp>
@@ -49,7 +50,6 @@
 #include <spvloc/render/scene_renderer.hpp>
 #include <spvloc/scene/s3d.hpp>
 #include <spvloc/scene/scene.hpp>
-#include <spvloc/scene/synth.hpp>
 
 namespace spvloc::localize {
 
@@ -497,7 +497,7 @@ inline TestSetSummary generate_test_set(std::span<const std::filesystem::path> s
             }
             bool used = false;
             for (int k = 0; k < options.per_pano; ++k) {
-                scene::SynthRng rng(testset_detail::sample_seed(options.seed, s, p, k));
+                Rng rng(testset_detail::sample_seed(options.seed, s, p, k));
                 std::optional<geometry::YawPitchRoll> accepted;
                 std::array<int, 3> angles{};
                 for (int attempt = 0; attempt < options.max_attempts && !accepted; ++attempt) {

@@ -4,7 +4,7 @@
 /// reference panoramas, viewport masks and boxes, and the pose targets, a whole batch per call.
 ///
 /// Deterministic: a sample depends only on its home seed, the batch seed and its index in the
-/// batch, never on the thread count. Random numbers come from scene::SynthRng.
+/// batch, never on the thread count. Random numbers come from Rng.
 #pragma once
 
 #include <algorithm>
@@ -136,7 +136,7 @@ class TrainingHome {
     /// Whether the home of `seed` gets the plain finish, with probability `prob` (a fixed
     /// draw per seed, so a home looks the same in every batch).
     [[nodiscard]] static bool plain_finish_of(std::uint64_t seed, double prob) {
-        return prob > 0 && scene::SynthRng(seed ^ 0x9A1B5EEDull).chance(prob);
+        return prob > 0 && Rng(seed ^ 0x9A1B5EEDull).chance(prob);
     }
 
   private:
@@ -180,7 +180,7 @@ class_fractions(std::span<const std::uint8_t> semantic) {
 /// take row 7 (≈5.6° above the horizon), nearest-resample to 360 columns, clip to [0.1, 10] m,
 /// and draw a yaw uniformly among the columns farther than the mean; column j is yaw j − 180°.
 [[nodiscard]] inline double valid_yaw_deg(const SceneRenderer& renderer,
-                                          const Eigen::Vector3d& position_m, scene::SynthRng& rng) {
+                                          const Eigen::Vector3d& position_m, Rng& rng) {
     constexpr int w = 32, h = 16, row = 7, columns = 360;
     const GBuffer g = renderer.panorama(position_m, w, h, Extent::room, {false, true, false});
     std::array<double, columns> d{};
@@ -203,13 +203,13 @@ class_fractions(std::span<const std::uint8_t> semantic) {
 namespace training_detail {
 
 /// randint(−range, range) as numpy: integers in [−range, range − 1] (0 when range is 0).
-inline int randint_symmetric(scene::SynthRng& rng, int range) {
+inline int randint_symmetric(Rng& rng, int range) {
     return range > 0 ? rng.integer(-range, range - 1) : 0;
 }
 
 /// A position in `room` at least `margin` inside its outline (checked at the 4 axis offsets).
-inline bool pick_position_in_room(const TrainingHome& home, int room, double margin,
-                                  scene::SynthRng& rng, int attempts, Eigen::Vector2d& out) {
+inline bool pick_position_in_room(const TrainingHome& home, int room, double margin, Rng& rng,
+                                  int attempts, Eigen::Vector2d& out) {
     const auto& floor = home.scene().rooms[std::size_t(room)].floor_xy;
     Eigen::Vector2d lo = Eigen::Vector2d::Constant(1e30), hi = Eigen::Vector2d::Constant(-1e30);
     for (const auto& p : floor) {
@@ -254,8 +254,7 @@ inline bool inside_height(const TrainingHome& home, double z) {
 } // namespace training_detail
 
 /// Synthesises one training sample in `home`, drawing everything from `rng`.
-[[nodiscard]] inline TrainingSample make_training_sample(const TrainingHome& home,
-                                                         scene::SynthRng& rng,
+[[nodiscard]] inline TrainingSample make_training_sample(const TrainingHome& home, Rng& rng,
                                                          const TrainingSampleOptions& o) {
     using namespace training_detail;
     if (o.query_size <= 0 || o.pano_height <= 0 || o.pano_width <= 0)
@@ -440,7 +439,7 @@ struct TrainingBatch {
         try {
             const auto it =
                 std::lower_bound(unique.begin(), unique.end(), home_seeds[std::size_t(i)]);
-            scene::SynthRng rng(
+            Rng rng(
                 detail::mix64(detail::mix64(seed) ^ (0x7261696E00000000ull + std::uint64_t(i))));
             samples[std::size_t(i)] =
                 make_training_sample(*homes[std::size_t(it - unique.begin())], rng, o);

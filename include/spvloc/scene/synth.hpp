@@ -9,7 +9,6 @@
 #include <cstdint>
 #include <map>
 #include <numeric>
-#include <random>
 #include <string>
 #include <utility>
 #include <vector>
@@ -18,6 +17,7 @@
 #include <Eigen/Geometry>
 
 #include <spvloc/core/assert.hpp>
+#include <spvloc/core/rng.hpp>
 #include <spvloc/core/units.hpp>
 #include <spvloc/scene/builder.hpp>
 #include <spvloc/scene/scene.hpp>
@@ -29,31 +29,6 @@ struct SynthOptions {
     bool furnished = false; ///< place furniture boxes (bbox_3d.json)
     int min_rooms = 1;
     int max_rooms = 10;
-};
-
-/// Deterministic random numbers: std::mt19937_64's output sequence is fixed by the standard;
-/// the distributions below are our own, so results agree across standard libraries.
-class SynthRng {
-  public:
-    explicit SynthRng(std::uint64_t seed) : engine_(seed) {}
-    /// Uniform in [0, 1) with 53 random bits.
-    double unit() { return double(engine_() >> 11) * 0x1.0p-53; }
-    double uniform(double lo, double hi) { return lo + (hi - lo) * unit(); }
-    /// Uniform integer in [lo, hi].
-    int integer(int lo, int hi) {
-        return lo + int(std::min<double>(std::floor(unit() * double(hi - lo + 1)), hi - lo));
-    }
-    bool chance(double p) { return unit() < p; }
-    template <class T> const T& pick(const std::vector<T>& items) {
-        return items[std::size_t(integer(0, int(items.size()) - 1))];
-    }
-    template <class T> void shuffle(std::vector<T>& items) {
-        for (std::size_t i = items.size(); i > 1; --i)
-            std::swap(items[i - 1], items[std::size_t(integer(0, int(i) - 1))]);
-    }
-
-  private:
-    std::mt19937_64 engine_;
 };
 
 namespace synth_detail {
@@ -68,7 +43,7 @@ struct Rect {
 inline constexpr double min_room_side_m = 1.9;
 
 /// Guillotine subdivision of `rect` into `count` leaves (largest first, along the long side).
-inline void subdivide(SynthRng& rng, const Rect& rect, int count, std::vector<Rect>& out) {
+inline void subdivide(Rng& rng, const Rect& rect, int count, std::vector<Rect>& out) {
     std::vector<Rect> leaves{rect};
     while (int(leaves.size()) < count) {
         std::sort(leaves.begin(), leaves.end(),
@@ -231,14 +206,14 @@ struct Palette {
         {0.55f, 0.55f, 0.58f}, {0.45f, 0.50f, 0.62f}, {0.70f, 0.64f, 0.55f}, {0.50f, 0.40f, 0.38f}};
 };
 
-inline Eigen::Vector3f jitter(SynthRng& rng, const Eigen::Vector3f& c, float amount) {
+inline Eigen::Vector3f jitter(Rng& rng, const Eigen::Vector3f& c, float amount) {
     Eigen::Vector3f out;
     for (int k = 0; k < 3; ++k)
         out[k] = std::clamp(c[k] + float(rng.uniform(-amount, amount)), 0.0f, 1.0f);
     return out;
 }
 
-inline Material wall_material(SynthRng& rng, const Palette& pal) {
+inline Material wall_material(Rng& rng, const Palette& pal) {
     Material m;
     m.albedo = jitter(rng, rng.pick(pal.paints), 0.03f);
     if (rng.chance(0.25)) {
@@ -255,7 +230,7 @@ inline Material wall_material(SynthRng& rng, const Palette& pal) {
     return m;
 }
 
-inline Material floor_material(SynthRng& rng, const Palette& pal, const std::string& type) {
+inline Material floor_material(Rng& rng, const Palette& pal, const std::string& type) {
     Material m;
     const bool wet = type == "bathroom" || type == "kitchen";
     const double u = rng.unit();
@@ -324,7 +299,7 @@ inline std::vector<FurnitureKind> furniture_for(const std::string& type) {
 /// Deterministic: the same seed gives the same Scene on every platform.
 [[nodiscard]] inline Scene generate_home(std::uint64_t seed, const SynthOptions& options = {}) {
     using namespace synth_detail;
-    SynthRng rng(seed * 0x9E3779B97F4A7C15ull + 0x5EED);
+    Rng rng(seed * 0x9E3779B97F4A7C15ull + 0x5EED);
     const int lo = std::max(1, options.min_rooms), hi = std::max(lo, options.max_rooms);
     const int target = (rng.integer(lo, hi) + rng.integer(lo, hi) + 1) / 2;
 
@@ -892,7 +867,7 @@ inline std::vector<FurnitureKind> furniture_for(const std::string& type) {
 /// Deterministic in `seed`; the layout, doors, windows and lights are untouched.
 inline void apply_plain_finish(Scene& scene, std::uint64_t seed) {
     using synth_detail::jitter;
-    SynthRng rng(seed * 0xD1B54A32D192ED03ull + 0xF1A7);
+    Rng rng(seed * 0xD1B54A32D192ED03ull + 0xF1A7);
     const std::vector<Eigen::Vector3f> whites{
         {0.95f, 0.95f, 0.94f}, {0.92f, 0.91f, 0.88f}, {0.86f, 0.87f, 0.88f}, {0.80f, 0.80f, 0.80f}};
     const std::vector<Eigen::Vector3f> light_woods{
