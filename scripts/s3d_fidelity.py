@@ -24,7 +24,7 @@ CLASSES = ["void", "floor", "ceiling", "wall", "door", "window"]
 # NYU40 colours of the structural classes in Structured3D's semantic panoramas.
 NYU40 = {(152, 223, 138): 1, (78, 71, 183): 2, (174, 199, 232): 3, (214, 39, 40): 4,
          (197, 176, 213): 5}
-# Our palette (include/spvloc/render/visualize.hpp, semantic_palette).
+# Our palette (include/spvloc/render/colorize.hpp, semantic_palette).
 OURS = {(0, 0, 0): 0, (214, 150, 62): 1, (240, 235, 140): 2, (170, 170, 170): 3,
         (40, 110, 220): 4, (60, 200, 90): 5}
 

@@ -12,5 +12,5 @@
 #include <spvloc/localize/preprocess.hpp>
 #include <spvloc/localize/reference_set.hpp>
 #include <spvloc/localize/result_json.hpp>
+#include <spvloc/localize/result_picture.hpp>
 #include <spvloc/localize/testset.hpp>
-#include <spvloc/localize/visualize.hpp>

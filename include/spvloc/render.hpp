@@ -4,9 +4,9 @@
 #pragma once
 
 #include <spvloc/render/bvh.hpp>
+#include <spvloc/render/colorize.hpp>
 #include <spvloc/render/photo.hpp>
 #include <spvloc/render/raycaster.hpp>
 #include <spvloc/render/scene_renderer.hpp>
 #include <spvloc/render/training_sample.hpp>
 #include <spvloc/render/viewport.hpp>
-#include <spvloc/render/visualize.hpp>

@@ -12,8 +12,8 @@
 
 #include <spvloc/io/image.hpp>
 #include <spvloc/localize/testset.hpp>
+#include <spvloc/render/colorize.hpp>
 #include <spvloc/render/scene_renderer.hpp>
-#include <spvloc/render/visualize.hpp>
 #include <spvloc/scene/s3d.hpp>
 #include <spvloc/scene/synth.hpp>
 

@@ -27,8 +27,8 @@
 #include <spvloc/localize/grid.hpp>
 #include <spvloc/localize/localizer.hpp>
 #include <spvloc/localize/reference_set.hpp>
+#include <spvloc/render/colorize.hpp>
 #include <spvloc/render/scene_renderer.hpp>
-#include <spvloc/render/visualize.hpp>
 
 namespace spvloc::localize {
 
