@@ -26,7 +26,7 @@ struct ExifFov {
     std::string source; ///< e.g. "EXIF FocalLengthIn35mmFilm 26 mm"
 };
 
-namespace exif_detail {
+namespace detail {
 using Data = std::unique_ptr<ExifData, decltype(&exif_data_unref)>;
 
 /// The file's EXIF data, null when it has none (PNG, stripped JPEG, missing file).
@@ -44,13 +44,13 @@ inline int orientation(const Data& data) {
     const int value = exif_get_short(e->data, exif_data_get_byte_order(data.get()));
     return value >= 1 && value <= 8 ? value : 1;
 }
-} // namespace exif_detail
+} // namespace detail
 
 /// The EXIF orientation of the file at `path` (TIFF tag 274): 1 upright, 2 mirrored, 3 turned
 /// 180°, 4 flipped, 5 transposed, 6 to be turned 90° clockwise, 7 transversed, 8 to be turned
 /// 90° anticlockwise; 1 when the file has no (valid) tag.
 [[nodiscard]] inline int exif_orientation(const std::string& path) {
-    return exif_detail::orientation(exif_detail::load(path));
+    return detail::orientation(detail::load(path));
 }
 
 /// The upright image of `stored` pixels with EXIF orientation `orientation` (1..8; others are
@@ -109,7 +109,7 @@ inline int orientation(const Data& data) {
                                                                 int height) {
     if (width <= 0 || height <= 0)
         return std::nullopt;
-    const exif_detail::Data data = exif_detail::load(path);
+    const detail::Data data = detail::load(path);
     if (!data)
         return std::nullopt;
     const ExifByteOrder order = exif_data_get_byte_order(data.get());
@@ -142,7 +142,7 @@ inline int orientation(const Data& data) {
     double unit_mm = 25.4;
     if (const ExifEntry* u = entry(EXIF_TAG_FOCAL_PLANE_RESOLUTION_UNIT, EXIF_FORMAT_SHORT))
         unit_mm = exif_get_short(u->data, order) == 3 ? 10.0 : 25.4;
-    const int stored_width = exif_detail::orientation(data) >= 5 ? height : width;
+    const int stored_width = detail::orientation(data) >= 5 ? height : width;
     double written_width = stored_width;
     if (const ExifEntry* w32 = entry(EXIF_TAG_PIXEL_X_DIMENSION, EXIF_FORMAT_LONG))
         written_width = exif_get_long(w32->data, order);

@@ -67,7 +67,7 @@ struct PanoramaResult {
     [[nodiscard]] const PanoramaHypothesis& best() const { return hypotheses.at(0); }
 };
 
-namespace panorama_detail {
+namespace detail {
 
 /// a − b wrapped into (−π, π].
 inline double angle_difference(double a, double b) {
@@ -87,13 +87,13 @@ inline void validate(const PanoramaOptions& o) {
                            "positive");
 }
 
-} // namespace panorama_detail
+} // namespace detail
 
 /// Pools the votes of the views into at most `o.hypotheses` answers at distinct places (see the
 /// file comment). Votes of no weight still count; an empty list gives no answer.
 [[nodiscard]] inline std::vector<PanoramaHypothesis>
 pool_panorama_votes(const std::vector<PanoramaVote>& votes, int views, const PanoramaOptions& o) {
-    using panorama_detail::angle_difference;
+    using detail::angle_difference;
     const double max_angle = deg_to_rad(o.cluster_deg);
     std::vector<PanoramaHypothesis> out;
     std::vector<bool> free(votes.size(), true);
@@ -197,7 +197,7 @@ template <nn::NetworkConfig Config>
                                                const geometry::ImageU8& pano,
                                                const PanoramaOptions& o = {}) {
     const auto t0 = std::chrono::steady_clock::now();
-    panorama_detail::validate(o);
+    detail::validate(o);
     check_panorama_size(pano.width, pano.height, "panorama");
     PanoramaResult res;
     const geometry::PinholeCamera camera = panorama_view_camera(o);
@@ -208,7 +208,7 @@ template <nn::NetworkConfig Config>
         for (const Candidate& c : r.candidates)
             res.votes.push_back(
                 {c.final_pose().position_m(),
-                 panorama_detail::angle_difference(geometry::yaw_rad(c.final_pose()), offset),
+                 detail::angle_difference(geometry::yaw_rad(c.final_pose()), offset),
                  Localizer<Config>::ranking_score(c, o.view_options), k});
         res.view_yaw_rad.push_back(offset);
         res.views.push_back(std::move(r));

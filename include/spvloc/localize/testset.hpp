@@ -98,7 +98,7 @@ struct TestSet {
         {deg_to_rad(q.yaw_deg), deg_to_rad(q.pitch_deg), deg_to_rad(q.roll_deg)}, roll_axis);
 }
 
-namespace testset_detail {
+namespace detail {
 
 /// Shortest decimal text of a value rounded to `decimals` places ("1523.4", "90").
 inline std::string number_text(double value, int decimals) {
@@ -140,7 +140,7 @@ inline double parse_field(const io::CsvRow& row, std::size_t column, bool intege
     return v;
 }
 
-} // namespace testset_detail
+} // namespace detail
 
 /// The FoV of a panorama query: the whole equirectangular image (2:1), turned to the row's
 /// yaw (its centre column looks that way), with pitch and roll 0.
@@ -150,7 +150,7 @@ inline constexpr double panorama_fov_deg = 360.0;
 /// or is panorama_fov_deg.
 inline void check_fov_deg(double fov_deg, const std::string& what) {
     if (!(fov_deg > 0.0 && fov_deg < 180.0) && fov_deg != panorama_fov_deg)
-        throw config_error(what + ": FoV " + testset_detail::number_text(fov_deg, 6) +
+        throw config_error(what + ": FoV " + detail::number_text(fov_deg, 6) +
                            " deg is out of range, it must lie in (0, 180) degrees (or be 360 "
                            "for panorama queries)");
 }
@@ -184,7 +184,7 @@ inline void check_fov_deg(double fov_deg, const std::string& what) {
                                   "folder of every row as a 12th column)"
                                 : ""));
     }
-    using testset_detail::parse_field;
+    using detail::parse_field;
     std::vector<TestQuery> queries;
     queries.reserve(table.rows.size());
     for (const io::CsvRow& row : table.rows) {
@@ -224,7 +224,7 @@ inline void check_fov_deg(double fov_deg, const std::string& what) {
 
 /// The testset.csv text of the queries (header included).
 [[nodiscard]] inline std::string test_set_csv(std::span<const TestQuery> queries) {
-    using testset_detail::number_text;
+    using detail::number_text;
     std::vector<std::string> fields(test_set_columns.begin(), test_set_columns.end());
     std::string out = io::csv_line(fields);
     for (const TestQuery& q : queries) {
@@ -376,7 +376,7 @@ semantic_fractions(std::span<const std::uint8_t> semantic) {
     return f[0] < options.max_void_fraction && classes >= options.min_classes;
 }
 
-namespace testset_detail {
+namespace detail {
 
 /// The folder-name text of a FoV ("90", "67.5").
 inline std::string fov_text(double fov_deg) {
@@ -422,7 +422,7 @@ inline void validate(const TestSetOptions& o) {
         throw config_error("test set: at least one attempt per sample is needed");
 }
 
-} // namespace testset_detail
+} // namespace detail
 
 /// Builds a test set in `out` from Structured3D scene folders with RGB panoramas: for every
 /// panorama and k < per_pano, a pose at the panorama position with a valid yaw and random
@@ -436,7 +436,7 @@ inline TestSetSummary generate_test_set(std::span<const std::filesystem::path> s
                                         const TestSetOptions& options,
                                         const std::function<void(const std::string&)>& log = {}) {
     namespace fs = std::filesystem;
-    testset_detail::validate(options);
+    detail::validate(options);
     if (scene_folders.empty())
         throw config_error("test set: no scene folders given");
     std::error_code ec;
@@ -497,7 +497,7 @@ inline TestSetSummary generate_test_set(std::span<const std::filesystem::path> s
             }
             bool used = false;
             for (int k = 0; k < options.per_pano; ++k) {
-                Rng rng(testset_detail::sample_seed(options.seed, s, p, k));
+                Rng rng(detail::sample_seed(options.seed, s, p, k));
                 std::optional<geometry::YawPitchRoll> accepted;
                 std::array<int, 3> angles{};
                 for (int attempt = 0; attempt < options.max_attempts && !accepted; ++attempt) {
@@ -540,7 +540,7 @@ inline TestSetSummary generate_test_set(std::span<const std::filesystem::path> s
                         q.path = label + "/2D_rendering/" + pano.id +
                                  (panoramas ? "/panorama_query/" + level
                                             : "/perspective/" + level + "_" +
-                                                  testset_detail::fov_text(fov) + "_" +
+                                                  detail::fov_text(fov) + "_" +
                                                   std::to_string(options.pitch_range_deg) + "_" +
                                                   std::to_string(options.roll_range_deg)) +
                                  "/" + std::to_string(k);
@@ -587,7 +587,7 @@ inline TestSetSummary generate_test_set(std::span<const std::filesystem::path> s
     nlohmann::ordered_json meta;
     meta["format"] = "spvloc-testset";
     meta["version"] = 1;
-    meta["roll_axis"] = testset_detail::roll_axis_name(options.roll_axis);
+    meta["roll_axis"] = detail::roll_axis_name(options.roll_axis);
     meta["image_size"] = options.image_size;
     meta["seed"] = options.seed;
     meta["fov_deg"] = options.fov_deg;

@@ -200,7 +200,7 @@ class_fractions(std::span<const std::uint8_t> semantic) {
     return double(rng.pick(valid) - 180);
 }
 
-namespace training_detail {
+namespace detail {
 
 /// randint(−range, range) as numpy: integers in [−range, range − 1] (0 when range is 0).
 inline int randint_symmetric(Rng& rng, int range) {
@@ -251,12 +251,12 @@ inline bool inside_height(const TrainingHome& home, double z) {
     return z > home.bounds().min_m.z() + 1e-3 && z < home.bounds().max_m.z() - 1e-3;
 }
 
-} // namespace training_detail
+} // namespace detail
 
 /// Synthesises one training sample in `home`, drawing everything from `rng`.
 [[nodiscard]] inline TrainingSample make_training_sample(const TrainingHome& home, Rng& rng,
                                                          const TrainingSampleOptions& o) {
-    using namespace training_detail;
+    using namespace detail;
     if (o.query_size <= 0 || o.pano_height <= 0 || o.pano_width <= 0)
         throw config_error("training sample: query_size, pano_height and pano_width must be "
                            "positive");

@@ -31,7 +31,7 @@ struct SynthOptions {
     int max_rooms = 10;
 };
 
-namespace synth_detail {
+namespace detail {
 
 struct Rect {
     double x0, y0, x1, y1;
@@ -288,7 +288,7 @@ inline std::vector<FurnitureKind> furniture_for(const std::string& type) {
     return {cabinet};
 }
 
-} // namespace synth_detail
+} // namespace detail
 
 /// Generates a plausible home for `seed`: 1-10 rooms of orthogonal (rectangular, L-shaped and
 /// other) outlines from a guillotine plan with merged and removed cells, an optional corridor,
@@ -298,7 +298,7 @@ inline std::vector<FurnitureKind> furniture_for(const std::string& type) {
 /// (`furnished`), per-room materials and lights; some homes are rotated about z.
 /// Deterministic: the same seed gives the same Scene on every platform.
 [[nodiscard]] inline Scene generate_home(std::uint64_t seed, const SynthOptions& options = {}) {
-    using namespace synth_detail;
+    using namespace detail;
     Rng rng(seed * 0x9E3779B97F4A7C15ull + 0x5EED);
     const int lo = std::max(1, options.min_rooms), hi = std::max(lo, options.max_rooms);
     const int target = (rng.integer(lo, hi) + rng.integer(lo, hi) + 1) / 2;
@@ -866,7 +866,7 @@ inline std::vector<FurnitureKind> furniture_for(const std::string& type) {
 /// light wood, pale tile or grey stone-like floors (tile in wet rooms). Lamps are kept.
 /// Deterministic in `seed`; the layout, doors, windows and lights are untouched.
 inline void apply_plain_finish(Scene& scene, std::uint64_t seed) {
-    using synth_detail::jitter;
+    using detail::jitter;
     Rng rng(seed * 0xD1B54A32D192ED03ull + 0xF1A7);
     const std::vector<Eigen::Vector3f> whites{
         {0.95f, 0.95f, 0.94f}, {0.92f, 0.91f, 0.88f}, {0.86f, 0.87f, 0.88f}, {0.80f, 0.80f, 0.80f}};
