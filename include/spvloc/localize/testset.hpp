@@ -537,13 +537,13 @@ inline TestSetSummary generate_test_set(std::span<const std::filesystem::path> s
                         q.roll_range_deg = options.roll_range_deg;
                         q.position_mm = pano.position_m * 1e3;
                         q.scene = scene_ref.generic_string();
-                        q.path = label + "/2D_rendering/" + pano.id +
-                                 (panoramas ? "/panorama_query/" + level
-                                            : "/perspective/" + level + "_" +
-                                                  detail::fov_text(fov) + "_" +
-                                                  std::to_string(options.pitch_range_deg) + "_" +
-                                                  std::to_string(options.roll_range_deg)) +
-                                 "/" + std::to_string(k);
+                        q.path =
+                            label + "/2D_rendering/" + pano.id +
+                            (panoramas ? "/panorama_query/" + level
+                                       : "/perspective/" + level + "_" + detail::fov_text(fov) +
+                                             "_" + std::to_string(options.pitch_range_deg) + "_" +
+                                             std::to_string(options.roll_range_deg)) +
+                            "/" + std::to_string(k);
                         const fs::path dir = out / fs::path(q.path);
                         fs::create_directories(dir, ec);
                         if (ec)
