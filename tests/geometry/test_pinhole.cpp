@@ -51,7 +51,7 @@ TEST_SUITE("geometry") {
         const auto half = cam.scaled(0.4, 128, 96);
         CHECK(half.width() == 128);
         CHECK(half.horizontal_fov_rad() == doctest::Approx(1.1));
-        for (const Eigen::Vector3d p :
+        for (const Eigen::Vector3d& p :
              {Eigen::Vector3d(0.3, -0.2, 2.0), Eigen::Vector3d(-1, 1, 3)}) {
             const Eigen::Vector2d a = cam.project(p), b = half.project(p);
             CHECK(b.x() == doctest::Approx((a.x() + 0.5) * 0.4 - 0.5));
