@@ -10,13 +10,9 @@
 
 #include <spvloc/core.hpp>
 
-namespace {
-/// Restores the team's thread count when a test ends.
-struct ThreadCountGuard {
-    int before = spvloc::thread_count();
-    ~ThreadCountGuard() { spvloc::set_thread_count(before); }
-};
-} // namespace
+#include "thread_count_guard.hpp"
+
+using spvloc::testing::ThreadCountGuard;
 
 TEST_SUITE("core") {
     TEST_CASE("core/parallel_for: visits every index exactly once, for any team size and grain") {

@@ -13,16 +13,14 @@
 
 #include "localize/alloc_count.hpp"
 #include "localize/synthetic_weights.hpp"
+#include "thread_count_guard.hpp"
 
 TEST_SUITE("localize") {
     TEST_CASE("a query allocates only its result (scores and candidates) after the first") {
         using namespace spvloc;
         using Mini = nn::MiniConfig;
-        struct OneThread { // restores the team's size however the test ends
-            int before = thread_count();
-            OneThread() { set_thread_count(1); }
-            ~OneThread() { set_thread_count(before); }
-        } one_thread;
+        const testing::ThreadCountGuard guard;
+        set_thread_count(1);
         const scene::Scene home = scene::generate_home(5);
         const render::SceneRenderer renderer(home);
         const auto w = testing::random_weights<Mini>(3);

@@ -87,8 +87,10 @@ int run(const Args& args) {
         options.seed = std::uint64_t(args.integer("seed", 0));
         options.furnished = !args.flag("empty");
         options.fill_light = float(args.number("fill-light", 0.0));
-        if (!(options.fill_light >= 0.0f && options.fill_light <= 10.0f))
-            throw usage_error("--fill-light must lie in [0, 10], got " + args.str("fill-light"));
+        if (!(options.fill_light >= 0.0f && options.fill_light <= spvloc::render::max_fill_light))
+            throw usage_error("--fill-light must lie in [0, " +
+                              std::to_string(int(spvloc::render::max_fill_light)) + "], got " +
+                              args.str("fill-light"));
         img = perspective ? renderer.perspective(*pose, *camera, options)
                           : renderer.panorama(position, width, height, options);
     } else {

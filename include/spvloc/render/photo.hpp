@@ -44,6 +44,10 @@ struct PhotoOptions {
     float fill_light = 0.0f;
 };
 
+/// The largest PhotoOptions::fill_light the CLI and the training sampler accept (five times
+/// the lamp-lit brightness of a wall: beyond it every render is white).
+inline constexpr float max_fill_light = 10.0f;
+
 namespace detail {
 
 /// splitmix64 finaliser: a well-mixed 64-bit hash.

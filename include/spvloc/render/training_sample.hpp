@@ -313,7 +313,7 @@ inline bool inside_height(const TrainingHome& home, double z) {
     PhotoOptions photo = o.photo;
     photo.seed = std::uint64_t(rng.unit() * 0x1.0p53);
     photo.furnished = s.furnished;
-    if (o.fill_light_prob > 0 && detail::hash01(photo.seed, 0xf111) < o.fill_light_prob)
+    if (detail::hash01(photo.seed, 0xf111) < o.fill_light_prob)
         photo.fill_light = o.fill_light_max * detail::hash01(photo.seed, 0xf112);
     const int photo_size = o.photo_size > 0 ? o.photo_size : o.query_size;
     s.rgb = home.photo().perspective(
@@ -412,8 +412,9 @@ struct TrainingBatch {
     if (!(o.fill_light_prob >= 0.0 && o.fill_light_prob <= 1.0))
         throw config_error("training batch: fill_light_prob must lie in [0, 1], got " +
                            std::to_string(o.fill_light_prob));
-    if (!(o.fill_light_max >= 0.0f && o.fill_light_max <= 10.0f))
-        throw config_error("training batch: fill_light_max must lie in [0, 10], got " +
+    if (!(o.fill_light_max >= 0.0f && o.fill_light_max <= max_fill_light))
+        throw config_error("training batch: fill_light_max must lie in [0, " +
+                           std::to_string(int(max_fill_light)) + "], got " +
                            std::to_string(o.fill_light_max));
     std::vector<std::uint64_t> unique(home_seeds.begin(), home_seeds.end());
     std::sort(unique.begin(), unique.end());
