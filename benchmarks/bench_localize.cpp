@@ -17,9 +17,8 @@
 #include <spvloc/localize.hpp>
 #include <spvloc/render/photo.hpp>
 #include <spvloc/scene/synth.hpp>
-
-#include "localize/alloc_count.hpp"
-#include "localize/synthetic_weights.hpp"
+#include <spvloc/testing/alloc_count.hpp>
+#include <spvloc/testing/synthetic_weights.hpp>
 
 namespace {
 

@@ -2,9 +2,8 @@
 find_package(benchmark 1.7 QUIET)
 if(benchmark_FOUND)
   add_executable(spvloc_bench_localize ${CMAKE_CURRENT_SOURCE_DIR}/bench_localize.cpp)
-  target_include_directories(spvloc_bench_localize PRIVATE ${PROJECT_SOURCE_DIR}/tests)
-  target_link_libraries(spvloc_bench_localize PRIVATE spvloc spvloc::native spvloc_project_flags
-    benchmark::benchmark_main)
+  target_link_libraries(spvloc_bench_localize PRIVATE spvloc spvloc_testing spvloc::native
+    spvloc_project_flags benchmark::benchmark_main)
   if(TARGET spvloc::image_io)
     target_link_libraries(spvloc_bench_localize PRIVATE spvloc::image_io)
   endif()

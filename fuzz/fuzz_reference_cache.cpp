@@ -4,7 +4,7 @@
 #include <cstddef>
 #include <cstdint>
 
-#include <spvloc/localize/reference_set.hpp>
+#include <spvloc/localize/reference_cache.hpp>
 
 #include "fuzz_common.hpp"
 

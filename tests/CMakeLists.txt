@@ -17,7 +17,8 @@ foreach(module IN LISTS spvloc_test_modules)
   endif()
   set(target spvloc_tests_${module})
   add_executable(${target} ${module_sources})
-  target_link_libraries(${target} PRIVATE spvloc_test_main spvloc doctest::doctest spvloc_project_flags)
+  target_link_libraries(${target} PRIVATE spvloc_test_main spvloc spvloc_testing doctest::doctest
+    spvloc_project_flags)
   if(TARGET spvloc::image_io)
     target_link_libraries(${target} PRIVATE spvloc::image_io)
   endif()
@@ -55,14 +56,30 @@ if(TARGET spvloc::image_io)
   target_link_libraries(spvloc_header_check PRIVATE spvloc::image_io)
 endif()
 
+# Compile tests of the NetworkConfig concept: a valid configuration compiles, and an invalid
+# one fails with an error naming the concept (the build runs as the test).
+foreach(expect IN ITEMS valid invalid)
+  set(target spvloc_compile_${expect}_network_config)
+  add_executable(${target} EXCLUDE_FROM_ALL compile/network_config.cpp)
+  target_link_libraries(${target} PRIVATE spvloc spvloc_project_flags)
+  add_test(NAME compile_${expect}_network_config
+    COMMAND ${CMAKE_COMMAND} --build ${PROJECT_BINARY_DIR} --target ${target})
+endforeach()
+target_compile_definitions(spvloc_compile_valid_network_config PRIVATE SPVLOC_VALID_CONFIG)
+set_tests_properties(compile_invalid_network_config PROPERTIES
+  PASS_REGULAR_EXPRESSION "satisfaction of [^ ]*NetworkConfig<")
+
 # Module boundaries (DESIGN.md section 2): arrows point down only.
 add_test(NAME module_boundaries
   COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/cmake/check_boundaries.cmake)
 
-# Consumer test: install the package and build a tiny project with find_package(spvloc).
-add_test(NAME consumer_find_package
-  COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DBINARY_DIR=${PROJECT_BINARY_DIR}
-          -P ${CMAKE_CURRENT_SOURCE_DIR}/cmake/consumer.cmake)
+# Consumer tests: a tiny project that takes spvloc with find_package (after an install) and
+# with add_subdirectory.
+foreach(mode IN ITEMS find_package subdirectory)
+  add_test(NAME consumer_${mode}
+    COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DBINARY_DIR=${PROJECT_BINARY_DIR}
+            -DMODE=${mode} -P ${CMAKE_CURRENT_SOURCE_DIR}/cmake/consumer.cmake)
+endforeach()
 
 # Formatting of every C++ source (clang-format --dry-run -Werror).
 find_program(CLANG_FORMAT NAMES clang-format-14 clang-format)

@@ -5,6 +5,7 @@
 #include <spvloc/core/assert.hpp>
 #include <spvloc/core/error.hpp>
 #include <spvloc/core/file.hpp>
+#include <spvloc/core/fingerprint.hpp>
 #include <spvloc/core/parallel.hpp>
 #include <spvloc/core/rng.hpp>
 #include <spvloc/core/simd.hpp>

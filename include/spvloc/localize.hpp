@@ -10,6 +10,7 @@
 #include <spvloc/localize/localizer.hpp>
 #include <spvloc/localize/panorama.hpp>
 #include <spvloc/localize/preprocess.hpp>
+#include <spvloc/localize/reference_cache.hpp>
 #include <spvloc/localize/reference_set.hpp>
 #include <spvloc/localize/result_json.hpp>
 #include <spvloc/localize/result_picture.hpp>

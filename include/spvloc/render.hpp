@@ -7,6 +7,7 @@
 #include <spvloc/render/colorize.hpp>
 #include <spvloc/render/photo.hpp>
 #include <spvloc/render/raycaster.hpp>
+#include <spvloc/render/reference_panorama.hpp>
 #include <spvloc/render/scene_renderer.hpp>
 #include <spvloc/render/training_sample.hpp>
 #include <spvloc/render/viewport.hpp>

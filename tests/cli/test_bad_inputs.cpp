@@ -116,44 +116,46 @@ Run run_cli(const std::vector<std::string>& args, double timeout_s = 60.0) {
 
 } // namespace
 
-TEST_CASE("every bad input ends in its exit status and message, never a signal or a hang") {
-    fs::remove_all(out_dir);
-    fs::create_directories(out_dir);
-    const std::vector<Row> rows = read_table();
-    REQUIRE(rows.size() > 10);
-    std::set<std::string> names;
-    for (const Row& row : rows) {
-        INFO("row '" << row.name << "' (bad_inputs.txt line " << row.line << ")");
-        CHECK_MESSAGE(names.insert(row.name).second, "duplicate row name");
-        const Run r = run_cli(row.args);
-        INFO("output: " << r.output);
-        CHECK_FALSE(r.timed_out);
-        CHECK_FALSE(r.signalled);
-        CHECK(r.status == row.exit_status);
-        CHECK(r.output.find(row.expect) != std::string::npos);
-        CHECK(r.output.find("Sanitizer") == std::string::npos);
-        CHECK(r.output.find("runtime error:") == std::string::npos);
+TEST_SUITE("cli") {
+    TEST_CASE("every bad input ends in its exit status and message, never a signal or a hang") {
+        fs::remove_all(out_dir);
+        fs::create_directories(out_dir);
+        const std::vector<Row> rows = read_table();
+        REQUIRE(rows.size() > 10);
+        std::set<std::string> names;
+        for (const Row& row : rows) {
+            INFO("row '" << row.name << "' (bad_inputs.txt line " << row.line << ")");
+            CHECK_MESSAGE(names.insert(row.name).second, "duplicate row name");
+            const Run r = run_cli(row.args);
+            INFO("output: " << r.output);
+            CHECK_FALSE(r.timed_out);
+            CHECK_FALSE(r.signalled);
+            CHECK(r.status == row.exit_status);
+            CHECK(r.output.find(row.expect) != std::string::npos);
+            CHECK(r.output.find("Sanitizer") == std::string::npos);
+            CHECK(r.output.find("runtime error:") == std::string::npos);
+        }
     }
-}
 
-TEST_CASE("every registered subcommand has bad-input rows") {
-    fs::create_directories(out_dir);
-    const Run help = run_cli({"--help"});
-    REQUIRE(help.status == 0);
-    std::set<std::string> covered;
-    for (const Row& row : read_table())
-        if (!row.args.empty())
-            covered.insert(row.args[0]);
-    std::stringstream ss(help.output);
-    int commands = 0;
-    for (std::string line; std::getline(ss, line);) {
-        if (line.rfind("  ", 0) != 0)
-            continue;
-        std::stringstream words(line);
-        std::string command;
-        words >> command;
-        ++commands;
-        CHECK_MESSAGE(covered.count(command), "no rows for `spvloc " << command << "`");
+    TEST_CASE("every registered subcommand has bad-input rows") {
+        fs::create_directories(out_dir);
+        const Run help = run_cli({"--help"});
+        REQUIRE(help.status == 0);
+        std::set<std::string> covered;
+        for (const Row& row : read_table())
+            if (!row.args.empty())
+                covered.insert(row.args[0]);
+        std::stringstream ss(help.output);
+        int commands = 0;
+        for (std::string line; std::getline(ss, line);) {
+            if (line.rfind("  ", 0) != 0)
+                continue;
+            std::stringstream words(line);
+            std::string command;
+            words >> command;
+            ++commands;
+            CHECK_MESSAGE(covered.count(command), "no rows for `spvloc " << command << "`");
+        }
+        CHECK(commands >= 5);
     }
-    CHECK(commands >= 5);
 }

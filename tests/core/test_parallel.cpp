@@ -9,8 +9,7 @@
 #include <doctest/doctest.h>
 
 #include <spvloc/core.hpp>
-
-#include "thread_count_guard.hpp"
+#include <spvloc/testing/thread_count_guard.hpp>
 
 using spvloc::testing::ThreadCountGuard;
 

@@ -15,8 +15,7 @@
 #include <spvloc/render/photo.hpp>
 #include <spvloc/scene/s3d.hpp>
 #include <spvloc/scene/synth.hpp>
-
-#include "localize/synthetic_weights.hpp"
+#include <spvloc/testing/synthetic_weights.hpp>
 
 using namespace spvloc;
 using Mini = nn::MiniConfig;

@@ -10,10 +10,9 @@
 #include <spvloc/localize.hpp>
 #include <spvloc/render/photo.hpp>
 #include <spvloc/scene/synth.hpp>
-
-#include "localize/alloc_count.hpp"
-#include "localize/synthetic_weights.hpp"
-#include "thread_count_guard.hpp"
+#include <spvloc/testing/alloc_count.hpp>
+#include <spvloc/testing/synthetic_weights.hpp>
+#include <spvloc/testing/thread_count_guard.hpp>
 
 TEST_SUITE("localize") {
     TEST_CASE("a query allocates only its result (scores and candidates) after the first") {

@@ -5,6 +5,7 @@
 #include <string>
 
 #include <spvloc/localize/building_localizer.hpp>
+#include <spvloc/localize/reference_cache.hpp>
 #include <spvloc/localize/reference_set.hpp>
 
 #include "cli.hpp"

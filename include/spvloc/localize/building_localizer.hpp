@@ -18,6 +18,7 @@
 #include <spvloc/localize/grid.hpp>
 #include <spvloc/localize/localizer.hpp>
 #include <spvloc/localize/panorama.hpp>
+#include <spvloc/localize/reference_cache.hpp>
 #include <spvloc/localize/reference_set.hpp>
 #include <spvloc/nn/config.hpp>
 #include <spvloc/render/scene_renderer.hpp>

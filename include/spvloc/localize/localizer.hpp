@@ -566,8 +566,9 @@ template <nn::NetworkConfig Config> class Localizer {
         RefinementStep step;
         std::tie(step.panorama_m, step.room) =
             refinement_position(renderer_->scene(), estimate.position_m());
-        pano_.resize(tensor::Shape4{1, 1, nn::PanoGeometry::height, nn::PanoGeometry::width});
-        render_reference_panorama(*renderer_, step.panorama_m, step.room, pano_.span());
+        pano_.resize(tensor::Shape4{1, 1, nn::NetworkSizes::height, nn::NetworkSizes::width});
+        render::render_reference_panorama(*renderer_, reference_rays(), step.panorama_m, step.room,
+                                          pano_.span());
         net_.encode_panoramas(pano_.view(), selected_);
         net_.score(query_, selected_.view(), std::span<float>(&step.score, 1));
         net_.correlate(query_, selected_.view(), nullptr, r_star_, r_star_up_);

@@ -378,11 +378,12 @@ inline std::string fixed(double v, int digits) {
             ink);
     if (best >= 0) {
         render::GBuffer g;
-        g.width = nn::PanoGeometry::width;
-        g.height = nn::PanoGeometry::height;
+        g.width = nn::NetworkSizes::width;
+        g.height = nn::NetworkSizes::height;
         std::vector<float> ids(std::size_t(g.width) * g.height);
-        render_reference_panorama(in.renderer, in.refs.positions_m[std::size_t(best)],
-                                  in.refs.rooms[std::size_t(best)], ids);
+        render::render_reference_panorama(in.renderer, reference_rays(),
+                                          in.refs.positions_m[std::size_t(best)],
+                                          in.refs.rooms[std::size_t(best)], ids);
         g.semantic.assign(ids.begin(), ids.end());
         // Drawn on its own canvas, so that a box crossing the seam is clipped at the edges.
         const int pw = 2 * g.width, ph = 2 * g.height;

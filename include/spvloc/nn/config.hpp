@@ -102,17 +102,20 @@ struct MiniDeepConfig {
     static constexpr HeadSpec head = MiniConfig::head;
 };
 
-/// Panorama input geometry shared by every configuration (rendered semantic panoramas).
-struct PanoGeometry {
+/// Tensor sizes every configuration shares: the semantic panorama input, its feature map, the
+/// heads' grid and the query's correlation feature and kernel.
+struct NetworkSizes {
     static constexpr int height = 128, width = 256;
     static constexpr int feature_h = 7, feature_w = 15; ///< DenseNet output with stride-1 trans3
     /// R* resized by int(size · 1.2) (PANO_BB_EXTENSION_FACTOR) for the heads: 8×18.
     static constexpr int head_h = feature_h * 12 / 10, head_w = feature_w * 12 / 10;
     static constexpr int anchors = head_h * head_w * 35;
     static constexpr int query_feature = 7; ///< F is resized to 7×7
+    /// f̂ = f_conv2(f_conv1(F)): two unpadded 3×3 convolutions take F's 7×7 to 3×3.
+    static constexpr int query_kernel = query_feature - 4;
 };
-static_assert(PanoGeometry::head_h == 8 && PanoGeometry::head_w == 18 &&
-              PanoGeometry::anchors == 5040);
+static_assert(NetworkSizes::head_h == 8 && NetworkSizes::head_w == 18 &&
+              NetworkSizes::anchors == 5040 && NetworkSizes::query_kernel == 3);
 
 /// A complete network configuration.
 template <class C>

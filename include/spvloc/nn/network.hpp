@@ -65,10 +65,10 @@ template <NetworkConfig Config> class SpvlocNetwork {
     static constexpr int query_size = Config::query_size;
     static constexpr bool has_dim_adaption =
         backbone::x1_channels + backbone::x2_channels != corr_dim;
-    static constexpr int anchor_count = PanoGeometry::anchors;
+    static constexpr int anchor_count = NetworkSizes::anchors;
     /// Length of the flattened pose feature: compress[2] × (8/2/2) × (18/2/2).
     static constexpr int pose_dim =
-        head.compress[2] * (PanoGeometry::head_h / 4) * (PanoGeometry::head_w / 4);
+        head.compress[2] * (NetworkSizes::head_h / 4) * (NetworkSizes::head_w / 4);
     static_assert(head.layout[3] > 0 && head.mask[4] > 0 && pose_dim > 0);
 
     /// Binds every tensor by its reference state_dict key. Throws config_error when the source
@@ -91,7 +91,7 @@ template <NetworkConfig Config> class SpvlocNetwork {
                 {"format_version", "1"},
                 {"query_size", std::to_string(query_size)},
                 {"pano_size",
-                 std::to_string(PanoGeometry::height) + "x" + std::to_string(PanoGeometry::width)},
+                 std::to_string(NetworkSizes::height) + "x" + std::to_string(NetworkSizes::width)},
                 {"classes", "6"}};
             for (const auto& [key, value] : expected)
                 if (const auto got = source.metadata(key); got && *got != value)
@@ -101,7 +101,7 @@ template <NetworkConfig Config> class SpvlocNetwork {
         }
         build();
         bind(Weights(source));
-        anchors_ = make_anchors(PanoGeometry::head_h, PanoGeometry::head_w);
+        anchors_ = make_anchors(NetworkSizes::head_h, NetworkSizes::head_w);
         plan();
     }
 
@@ -115,8 +115,8 @@ template <NetworkConfig Config> class SpvlocNetwork {
         check_shape("query image", image.shape, {1, 3, query_size, query_size});
         q.x1.resize(x1_shape(image.shape));
         q.x2.resize(x2_shape(image.shape));
-        q.F.resize(Shape4{1, corr_dim, 7, 7});
-        q.f_hat.resize(Shape4{1, corr_dim, 3, 3});
+        q.F.resize(query_feature_shape(corr_dim));
+        q.f_hat.resize(query_kernel_shape());
         q.f_tilde.resize(Shape4{1, corr_dim, 1, 1});
         q.r3_query.resize(pair_terms_shape(1));
         query_impl(image, q.x1.view(), q.x2.view(), q.F.view(), q.f_hat.view(), q.f_tilde.data(),
@@ -138,7 +138,7 @@ template <NetworkConfig Config> class SpvlocNetwork {
     /// Encodes semantic panoramas (P, 1, 128, 256) into features (P, C, 7, 15) (cacheable).
     void encode_panoramas(tensor::View4<const float> panos, Tensor<float>& features) {
         check_shape("panoramas", panos.shape,
-                    {panos.shape.n, 1, PanoGeometry::height, PanoGeometry::width});
+                    {panos.shape.n, 1, NetworkSizes::height, NetworkSizes::width});
         features.resize(pano_feature_shape(panos.shape.n));
         for_chunks(panos.shape.n, [&](int n0, int nb) {
             pano_.forward(panos.batch(n0, nb), features.view().batch(n0, nb), ws_);
@@ -163,8 +163,8 @@ template <NetworkConfig Config> class SpvlocNetwork {
         const int p = pano_features.shape.n;
         if (corr)
             corr->resize(pano_features.shape);
-        r_star.resize(Shape4{p, head.r_star_dim, 7, 15});
-        r_star_up.resize(Shape4{p, head.r_star_dim, PanoGeometry::head_h, PanoGeometry::head_w});
+        r_star.resize(r_star_shape(p));
+        r_star_up.resize(r_star_up_shape(p));
         for_chunks(p, [&](int n0, int nb) {
             correlate_impl(q, pano_features.batch(n0, nb),
                            corr ? corr->view().batch(n0, nb) : View4<float>{},
@@ -199,7 +199,7 @@ template <NetworkConfig Config> class SpvlocNetwork {
     /// Viewport-mask logits (P, 1, 128, 256) from R* (pre-resize).
     void mask(const Tensor<float>& r_star, Tensor<float>& out) {
         const int p = r_star.shape4().n;
-        out.resize(Shape4{p, 1, PanoGeometry::height, PanoGeometry::width});
+        out.resize(Shape4{p, 1, NetworkSizes::height, NetworkSizes::width});
         for_chunks(p, [&](int n0, int nb) {
             mask_impl(r_star.view().batch(n0, nb), out.view().batch(n0, nb));
         });
@@ -239,11 +239,11 @@ template <NetworkConfig Config> class SpvlocNetwork {
 
     /// Shape of the features of `n` panoramas.
     [[nodiscard]] static constexpr Shape4 pano_feature_shape(int n) noexcept {
-        return {n, corr_dim, PanoGeometry::feature_h, PanoGeometry::feature_w};
+        return {n, corr_dim, NetworkSizes::feature_h, NetworkSizes::feature_w};
     }
     /// Shape of the pair terms of `n` panoramas.
     [[nodiscard]] static constexpr Shape4 pair_terms_shape(int n) noexcept {
-        return {n, head.r_dim, PanoGeometry::feature_h, PanoGeometry::feature_w};
+        return {n, head.r_dim, NetworkSizes::feature_h, NetworkSizes::feature_w};
     }
     /// The 5040 anchors (x1, y1, x2, y2) in panorama pixels.
     [[nodiscard]] const std::vector<std::array<float, 4>>& anchors() const noexcept {
@@ -254,6 +254,21 @@ template <NetworkConfig Config> class SpvlocNetwork {
     [[nodiscard]] int max_batch() const noexcept { return max_batch_; }
 
   private:
+    /// Shapes of the query's correlation feature F (`c` channels) and depth-wise kernel f̂.
+    static constexpr Shape4 query_feature_shape(int c) noexcept {
+        return {1, c, NetworkSizes::query_feature, NetworkSizes::query_feature};
+    }
+    static constexpr Shape4 query_kernel_shape() noexcept {
+        return {1, corr_dim, NetworkSizes::query_kernel, NetworkSizes::query_kernel};
+    }
+    /// Shapes of R* of `n` panoramas and of R*↑, its resize to the heads' grid.
+    static constexpr Shape4 r_star_shape(int n) noexcept {
+        return {n, head.r_star_dim, NetworkSizes::feature_h, NetworkSizes::feature_w};
+    }
+    static constexpr Shape4 r_star_up_shape(int n) noexcept {
+        return {n, head.r_star_dim, NetworkSizes::head_h, NetworkSizes::head_w};
+    }
+
     using Net = typename backbone::network;
 
     void build() {
@@ -378,20 +393,20 @@ template <NetworkConfig Config> class SpvlocNetwork {
         const Shape4 feats = pano_feature_shape(max_batch_);
         QueryFeatures none;
         query_impl({nullptr, img}, {nullptr, x1_shape(img)}, {nullptr, x2_shape(img)},
-                   {nullptr, {1, corr_dim, 7, 7}}, {nullptr, {1, corr_dim, 3, 3}}, nullptr,
-                   {nullptr, pair_terms_shape(1)});
+                   {nullptr, query_feature_shape(corr_dim)}, {nullptr, query_kernel_shape()},
+                   nullptr, {nullptr, pair_terms_shape(1)});
         const Shape4 e = embedding_conv_.output_shape(x2_shape(img));
         layout_impl({nullptr, e}, {nullptr, {1, 9, query_size, query_size}});
-        pano_.forward({nullptr, {max_batch_, 1, PanoGeometry::height, PanoGeometry::width}},
+        pano_.forward({nullptr, {max_batch_, 1, NetworkSizes::height, NetworkSizes::width}},
                       {nullptr, feats}, ws_);
-        const Shape4 rs{max_batch_, head.r_star_dim, 7, 15};
-        const Shape4 ru{max_batch_, head.r_star_dim, PanoGeometry::head_h, PanoGeometry::head_w};
+        const Shape4 rs = r_star_shape(max_batch_);
+        const Shape4 ru = r_star_up_shape(max_batch_);
         correlate_impl(none, {nullptr, feats}, {nullptr, feats}, {nullptr, rs});
         pair_terms_impl({nullptr, feats}, {nullptr, pair_terms_shape(max_batch_)});
         head_impl(classification_, {nullptr, ru}, nullptr, true);
         head_impl(regression_, {nullptr, ru}, nullptr, false);
         mask_impl({nullptr, rs},
-                  {nullptr, {max_batch_, 1, PanoGeometry::height, PanoGeometry::width}});
+                  {nullptr, {max_batch_, 1, NetworkSizes::height, NetworkSizes::width}});
         pose_impl({nullptr, ru}, 1.f, nullptr, nullptr, nullptr, nullptr);
         score_impl(none, {nullptr, feats}, nullptr);
         const View4<const float> terms{nullptr, pair_terms_shape(max_batch_)};
@@ -422,7 +437,7 @@ template <NetworkConfig Config> class SpvlocNetwork {
         backbone_.forward(image, x1, x2, ws_);
         constexpr int x1c = backbone::x1_channels, x2c = backbone::x2_channels;
         // F = dim_adaption([resize(x2), resize(x1)]): bilinear, align_corners=False, to 7×7.
-        View4<float> cat = has_dim_adaption ? ws_.tensor({1, x1c + x2c, 7, 7}) : f;
+        View4<float> cat = has_dim_adaption ? ws_.tensor(query_feature_shape(x1c + x2c)) : f;
         resize_bilinear(x2, cat.channels(0, x2c));
         resize_bilinear(x1, cat.channels(x2c, x1c));
         if constexpr (has_dim_adaption)
@@ -550,7 +565,7 @@ template <NetworkConfig Config> class SpvlocNetwork {
         for (std::size_t i = 0; i < 5; ++i) {
             if (i == 4) {
                 auto up =
-                    ws_.tensor({x.shape.n, x.shape.c, PanoGeometry::height, PanoGeometry::width});
+                    ws_.tensor({x.shape.n, x.shape.c, NetworkSizes::height, NetworkSizes::width});
                 resize_nearest(x, up);
                 x = up;
             }
@@ -613,8 +628,8 @@ template <NetworkConfig Config> class SpvlocNetwork {
                     const View4<const float>* terms = nullptr) {
         WorkspaceScope scope(ws_);
         const int n = feats.shape.n;
-        auto rs = ws_.tensor({n, head.r_star_dim, 7, 15});
-        auto ru = ws_.tensor({n, head.r_star_dim, PanoGeometry::head_h, PanoGeometry::head_w});
+        auto rs = ws_.tensor(r_star_shape(n));
+        auto ru = ws_.tensor(r_star_up_shape(n));
         correlate_impl(q, feats, {}, rs, terms);
         resize_bilinear(rs, ru);
         const View4<const float> trunk = head_trunk(classification_, ru);

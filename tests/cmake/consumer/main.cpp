@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: Apache-2.0
-/// @file A downstream project that includes the whole library through find_package(spvloc).
+/// @file A downstream project that includes the whole library through find_package(spvloc) or
+/// add_subdirectory.
 #include <spvloc/spvloc.hpp>
 
 int main() {
