@@ -286,12 +286,17 @@ PYBIND11_MODULE(spvloc_py, m) {
            int far_samples, const std::vector<double>& offsets_m, bool filter_samples, int threads,
            int photo_size, double fov_focus_prob, const std::vector<double>& fov_focus_deg,
            int home_max_rooms, double plain_finish_prob, double fill_light_prob,
-           double fill_light_max) {
+           double fill_light_max, double sun_prob, double sun_max, double window_light_prob,
+           double window_light_max) {
             render::TrainingSampleOptions o;
             o.home_max_rooms = home_max_rooms;
             o.plain_finish_prob = plain_finish_prob;
             o.fill_light_prob = fill_light_prob;
             o.fill_light_max = float(fill_light_max);
+            o.sun_prob = sun_prob;
+            o.sun_max = float(sun_max);
+            o.window_light_prob = window_light_prob;
+            o.window_light_max = float(window_light_max);
             o.query_size = query_size;
             o.photo_size = photo_size;
             o.fov_focus_prob = fov_focus_prob;
@@ -362,7 +367,8 @@ PYBIND11_MODULE(spvloc_py, m) {
         py::arg("fov_focus_deg") = std::vector<double>{75.0, 105.0},
         py::arg("home_max_rooms") = scene::SynthOptions{}.max_rooms,
         py::arg("plain_finish_prob") = 0.0, py::arg("fill_light_prob") = 0.0,
-        py::arg("fill_light_max") = 1.0,
+        py::arg("fill_light_max") = 1.0, py::arg("sun_prob") = 0.0, py::arg("sun_max") = 6.0,
+        py::arg("window_light_prob") = 0.0, py::arg("window_light_max") = 2.0,
         "Synthesises a training batch (one sample per home seed) without the GIL; returns a dict "
         "of numpy arrays (see docs/training.md).");
 }

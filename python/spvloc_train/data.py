@@ -95,6 +95,15 @@ class DataConfig:
     # and windows light them, and the network must not read the room from its shading.
     fill_light_prob: float = 0.0
     fill_light_max: float = 1.0
+    # Share of query photos with sunlight through the windows, of a strength drawn from
+    # [0, sun_max] (render::PhotoOptions::sun): the bright patches of daylit rooms, which the
+    # network must not take for windows.
+    sun_prob: float = 0.0
+    sun_max: float = 6.0
+    # Share of query photos with daylight from their room's windows, of a strength drawn from
+    # [0, window_light_max] (render::PhotoOptions::window_light).
+    window_light_prob: float = 0.0
+    window_light_max: float = 2.0
     # Queries per home in a batch: batch_size / queries_per_home homes, so that each query
     # also meets the other queries' panoramas of other rooms (wrong-room negatives).
     queries_per_home: int = 1
@@ -134,7 +143,10 @@ def sampler_options(data: DataConfig, query_size: int, pano_size=(128, 256), tra
                 home_max_rooms=int(data.home_max_rooms),
                 plain_finish_prob=float(data.plain_finish_prob),
                 fill_light_prob=float(data.fill_light_prob),
-                fill_light_max=float(data.fill_light_max))
+                fill_light_max=float(data.fill_light_max),
+                sun_prob=float(data.sun_prob), sun_max=float(data.sun_max),
+                window_light_prob=float(data.window_light_prob),
+                window_light_max=float(data.window_light_max))
 
 
 class QueryAugmentation:

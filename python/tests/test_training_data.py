@@ -317,16 +317,18 @@ def test_plain_finish_brightens_the_homes_and_reaches_the_sampler():
         sp.make_batch(SEEDS, 3, plain_finish_prob=1.5, **kw)
 
 
-def test_fill_light_brightens_the_photos_and_reaches_the_sampler():
-    # The same poses and panoramas; only the photos get the extra bounce light.
-    cfg = data_mod.DataConfig(fill_light_prob=1.0, fill_light_max=0.8)
+@pytest.mark.parametrize("lever, brighter", [("fill_light", 10), ("sun", 0), ("window_light", 0)])
+def test_light_levers_brighten_the_photos_and_reach_the_sampler(lever, brighter):
+    # The same poses and panoramas; only the photos get the extra light (the sun only where it
+    # shines through a window).
+    cfg = data_mod.DataConfig(**{f"{lever}_prob": 1.0, f"{lever}_max": 0.8})
     opts = data_mod.sampler_options(cfg, 32, (32, 64))
-    assert opts["fill_light_prob"] == 1.0 and opts["fill_light_max"] == 0.8
+    assert opts[f"{lever}_prob"] == 1.0 and opts[f"{lever}_max"] == 0.8
     kw = dict(query_size=32, pano_height=32, pano_width=64)
     usual = sp.make_batch(SEEDS, 3, **kw)
-    filled = sp.make_batch(SEEDS, 3, fill_light_prob=1.0, **kw)
-    np.testing.assert_array_equal(usual["pano_semantic"], filled["pano_semantic"])
-    np.testing.assert_array_equal(usual["query_position"], filled["query_position"])
-    assert filled["query_rgb"].mean() > usual["query_rgb"].mean() + 10
-    with pytest.raises(Exception, match="fill_light_prob must lie in"):
-        sp.make_batch(SEEDS, 3, fill_light_prob=-0.5, **kw)
+    lit = sp.make_batch(SEEDS, 3, **{f"{lever}_prob": 1.0}, **kw)
+    np.testing.assert_array_equal(usual["pano_semantic"], lit["pano_semantic"])
+    np.testing.assert_array_equal(usual["query_position"], lit["query_position"])
+    assert lit["query_rgb"].mean() > usual["query_rgb"].mean() + brighter
+    with pytest.raises(Exception, match=f"{lever}_prob must lie in"):
+        sp.make_batch(SEEDS, 3, **{f"{lever}_prob": -0.5}, **kw)

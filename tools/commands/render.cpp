@@ -43,9 +43,18 @@ std::pair<int, int> parse_size(const std::string& text) {
     return {h, w};
 }
 
+/// A light strength option in [0, max] (default 0), or throws usage_error naming it.
+float light_strength(const Args& args, const std::string& name, float max) {
+    const float value = float(args.number(name, 0.0));
+    if (!(value >= 0.0f && value <= max))
+        throw usage_error("--" + name + " must lie in [0, " + std::to_string(int(max)) + "], got " +
+                          args.str(name));
+    return value;
+}
+
 int run(const Args& args) {
     args.allow_only({"at", "kind", "size", "yaw", "pitch", "roll", "fov", "out", "extent", "empty",
-                     "seed", "fill-light", "help"});
+                     "seed", "fill-light", "light-samples", "sun", "window-light", "help"});
     if (args.positional().size() != 1)
         throw usage_error("expected one SCENE (folder or annotation_3d.json)");
     const std::string kind = args.str("kind", "semantic");
@@ -86,16 +95,18 @@ int run(const Args& args) {
         spvloc::render::PhotoOptions options;
         options.seed = std::uint64_t(args.integer("seed", 0));
         options.furnished = !args.flag("empty");
-        options.fill_light = float(args.number("fill-light", 0.0));
-        if (!(options.fill_light >= 0.0f && options.fill_light <= spvloc::render::max_fill_light))
-            throw usage_error("--fill-light must lie in [0, " +
-                              std::to_string(int(spvloc::render::max_fill_light)) + "], got " +
-                              args.str("fill-light"));
+        options.fill_light = light_strength(args, "fill-light", spvloc::render::max_fill_light);
+        options.sun = light_strength(args, "sun", spvloc::render::max_sun);
+        options.window_light =
+            light_strength(args, "window-light", spvloc::render::max_window_light);
+        options.light_samples =
+            int(args.integer("light-samples", 1, 1, spvloc::render::max_light_samples));
         img = perspective ? renderer.perspective(*pose, *camera, options)
                           : renderer.panorama(position, width, height, options);
     } else {
-        if (args.has("fill-light"))
-            throw usage_error("--fill-light applies to --kind rgb only");
+        for (const char* rgb_only : {"fill-light", "light-samples", "sun", "window-light"})
+            if (args.has(rgb_only))
+                throw usage_error("--" + std::string(rgb_only) + " applies to --kind rgb only");
         const spvloc::render::SceneRenderer renderer(scene);
         const spvloc::render::Channels channels{kind == "semantic", kind == "depth",
                                                 kind == "normal"};
@@ -115,7 +126,8 @@ int run(const Args& args) {
 const spvloc::cli::Registrar registrar{
     "render",
     {"render SCENE --at X,Y,Z [--kind semantic|depth|normal|rgb] [--yaw D --pitch D --roll D "
-     "--fov D] [--size HxW] [--extent room|home] [--empty] [--seed N] [--fill-light L] --out F.png",
+     "--fov D] [--size HxW] [--extent room|home] [--empty] [--seed N] [--fill-light L] "
+     "[--light-samples N] [--sun S] [--window-light W] --out F.png",
      "render a panorama or perspective view of a scene (metres, degrees)",
      {"help", "empty"},
      run,
@@ -133,6 +145,12 @@ const spvloc::cli::Registrar registrar{
       {"--seed N", "rgb sensor-noise seed"},
       {"--fill-light L", "rgb extra bounce light from every direction (default 0, the base "
                          "ambient is 0.2): evenly lit interiors"},
+      {"--light-samples N", "rgb light samples per pixel, averaged (default 1, at most 64): "
+                            "smoother light, N times the shading time"},
+      {"--sun S", "rgb direct sunlight through the windows (default 0, at most 20; its "
+                  "direction comes from --seed): sharp bright patches"},
+      {"--window-light W", "rgb daylight from the windows into their rooms (default 0, at "
+                           "most 10; 1 is the designed strength)"},
       {"--out F.png", "the image to write"}}}};
 
 /// `spvloc synth` post-step: RGB panoramas (512×1024, as Structured3D's) of every panorama

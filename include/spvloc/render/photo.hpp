@@ -20,6 +20,7 @@
 #include <Eigen/Geometry>
 
 #include <spvloc/core/parallel.hpp>
+#include <spvloc/core/units.hpp>
 #include <spvloc/geometry/equirect.hpp>
 #include <spvloc/geometry/perspective_crop.hpp>
 #include <spvloc/geometry/pinhole.hpp>
@@ -42,11 +43,27 @@ struct PhotoOptions {
     /// Extra bounce light from every direction (linear units; the base ambient is 0.2): real
     /// interiors are lit by many bounces, so their ceilings and shaded walls are bright.
     float fill_light = 0.0f;
+    /// Light samples per pixel (each: the AO rays, one lamp and one window shadow ray), averaged:
+    /// 1 gives the grain of a one-sample render, more give the smooth light of a real photo.
+    int light_samples = 1;
+    /// Direct sunlight through the window glass (linear units; 0: none): the sharp bright
+    /// patches that daylit rooms have on their floors and walls. Its direction comes from
+    /// `seed`: any azimuth, 15–55° above the horizon.
+    float sun = 0.0f;
+    /// Strength of the windows as area lights into their rooms (0: off, the renders of before
+    /// the window lights worked; 1: their designed strength): daylight through the windows.
+    float window_light = 0.0f;
 };
 
 /// The largest PhotoOptions::fill_light the CLI and the training sampler accept (five times
 /// the lamp-lit brightness of a wall: beyond it every render is white).
 inline constexpr float max_fill_light = 10.0f;
+/// The most PhotoOptions::light_samples the CLI and the training sampler accept.
+inline constexpr int max_light_samples = 64;
+/// The largest PhotoOptions::sun the CLI and the training sampler accept.
+inline constexpr float max_sun = 20.0f;
+/// The largest PhotoOptions::window_light the CLI and the training sampler accept.
+inline constexpr float max_window_light = 10.0f;
 
 namespace detail {
 
@@ -259,7 +276,8 @@ class PhotoRenderer {
     [[nodiscard]] geometry::ImageU8 render(const Eigen::Vector3d& position_m,
                                            std::span<const Eigen::Vector3f> directions, int width,
                                            int height, const PhotoOptions& options) const {
-        (void)semantic_.room_of(position_m); // throws for positions outside the model
+        const int room = semantic_.room_of(position_m); // throws for positions outside the model
+        const Eigen::Vector3f to_sun = sun_direction(options.seed, std::size_t(room));
         const std::size_t n = std::size_t(width) * std::size_t(height);
         std::vector<Hit> hits(n);
         const Eigen::Vector3f origin = position_m.cast<float>();
@@ -270,7 +288,8 @@ class PhotoRenderer {
         parallel_for(0, height, [&](std::int64_t r) {
             for (int c = 0; c < width; ++c) {
                 const std::size_t i = std::size_t(r) * std::size_t(width) + std::size_t(c);
-                const Eigen::Vector3f rad = shade(origin, directions[i], hits[i], i, options);
+                const Eigen::Vector3f rad =
+                    shade(origin, directions[i], hits[i], i, to_sun, options);
                 write_pixel(img, i, rad, cam, options.seed);
             }
         });
@@ -357,22 +376,6 @@ class PhotoRenderer {
                     top = std::max(top, float(p.z()));
                     bottom = std::min(bottom, float(p.z()));
                 }
-                if (poly.semantic == scene::SemanticClass::window && poly.outer.size() >= 3) {
-                    Eigen::Vector3d lo = poly.outer[0], hi = poly.outer[0];
-                    for (const auto& p : poly.outer) {
-                        lo = lo.cwiseMin(p);
-                        hi = hi.cwiseMax(p);
-                    }
-                    const Eigen::Vector3d n = poly.normal.normalized();
-                    WindowLight w;
-                    w.corner = Eigen::Vector3d(lo.x(), lo.y(), lo.z()).cast<float>();
-                    w.edge_s = (hi - lo).cwiseProduct(Eigen::Vector3d(1, 1, 0)).cast<float>();
-                    w.edge_t = Eigen::Vector3f(0, 0, float(hi.z() - lo.z()));
-                    // Room side: towards the room centre.
-                    Eigen::Vector3d c3(centre.x(), centre.y(), lo.z());
-                    w.normal = (n.dot(c3 - lo) >= 0 ? n : Eigen::Vector3d(-n)).cast<float>();
-                    windows_[r].push_back(w);
-                }
             }
             if (lamps_[r].empty() && top > bottom)
                 lamps_[r].push_back(
@@ -380,6 +383,30 @@ class PhotoRenderer {
                      Eigen::Vector3f(1.0f, 0.93f, 0.82f), 1.0f});
             floor_z_.push_back(bottom);
             ceiling_z_.push_back(top);
+        }
+        // Windows belong to no room's polygon list: each lights the room(s) on either side of it,
+        // found 10 cm from its centre along its normal.
+        for (const scene::Polygon& poly : s.polygons) {
+            if (poly.semantic != scene::SemanticClass::window || poly.outer.size() < 3)
+                continue;
+            Eigen::Vector3d lo = poly.outer[0], hi = poly.outer[0];
+            for (const auto& p : poly.outer) {
+                lo = lo.cwiseMin(p);
+                hi = hi.cwiseMax(p);
+            }
+            const Eigen::Vector3d n = poly.normal.normalized(), centre = 0.5 * (lo + hi);
+            WindowLight w;
+            w.corner = lo.cast<float>();
+            w.edge_s = (hi - lo).cwiseProduct(Eigen::Vector3d(1, 1, 0)).cast<float>();
+            w.edge_t = Eigen::Vector3f(0, 0, float(hi.z() - lo.z()));
+            for (const double side : {1.0, -1.0}) {
+                const Eigen::Vector3d q = centre + 0.1 * side * n;
+                const int r = scene::room_at(s, q.x(), q.y());
+                if (r < 0)
+                    continue;
+                w.normal = (side * n).cast<float>(); // into room r
+                windows_[std::size_t(r)].push_back(w);
+            }
         }
     }
 
@@ -544,16 +571,70 @@ class PhotoRenderer {
         return best;
     }
 
+    /// Whether point p of window polygon `polygon` (normal n) is frame or mullion, not glass.
+    bool window_frame(int polygon, const Eigen::Vector3f& p, const Eigen::Vector3f& n) const {
+        bool door = false;
+        const HoleRect* near = nullptr;
+        bool frame = hole_distance(polygon, p, n, door, near) > -0.05f;
+        if (near) {
+            const float s = wall_coordinate(n, p);
+            const float sm = 0.5f * (near->s0 + near->s1), zm = 0.5f * (near->z0 + near->z1);
+            frame |= std::abs(s - sm) < 0.025f || std::abs(p.z() - zm) < 0.02f;
+        }
+        return frame;
+    }
+
+    /// Unit direction towards the sun for a camera in `room`: 15–55° above the horizon, within
+    /// 70° of the outward direction of one of the room's windows (it shines in, as in a daylit
+    /// photo), or from any side in a room without windows.
+    Eigen::Vector3f sun_direction(std::uint64_t seed, std::size_t room) const {
+        float azimuth = 2.0f * float(pi) * detail::hash01(seed, 0x5a1);
+        if (const auto& windows = windows_[room]; !windows.empty()) {
+            const auto pick = std::min(windows.size() - 1, std::size_t(detail::hash01(seed, 0x5a3) *
+                                                                       float(windows.size())));
+            const Eigen::Vector3f& inward = windows[pick].normal;
+            azimuth = std::atan2(-inward.y(), -inward.x()) +
+                      float(deg_to_rad(70.0)) * (2.0f * detail::hash01(seed, 0x5a1) - 1.0f);
+        }
+        const float elevation = float(deg_to_rad(15.0 + 40.0 * detail::hash01(seed, 0x5a2)));
+        return {std::cos(elevation) * std::cos(azimuth), std::cos(elevation) * std::sin(azimuth),
+                std::sin(elevation)};
+    }
+
+    /// Whether the sun reaches p_off along `to_sun`: the ray leaves the model, crossing at most
+    /// two window panes (their glass, not their frames) and nothing else.
+    bool sunlit(const Eigen::Vector3f& p_off, const Eigen::Vector3f& to_sun, const Bvh& bvh) const {
+        Eigen::Vector3f from = p_off;
+        for (int pane = 0; pane <= 2; ++pane) {
+            const Hit h = bvh.intersect({from, to_sun, 0.0f, 1e30f});
+            if (!h.valid())
+                return true;
+            if (surface_[h.triangle] != Surface::window)
+                return false;
+            const Eigen::Vector3f q = from + h.distance * to_sun;
+            if (window_frame(polygon_of_triangle_[h.triangle], q, triangle_normal(h.triangle)))
+                return false;
+            from = q + 1e-3f * to_sun;
+        }
+        return false;
+    }
+
+    /// Unit normal of a triangle of the furnished mesh (either orientation).
+    Eigen::Vector3f triangle_normal(std::uint32_t tri) const {
+        const auto& t = furnished_->mesh.triangles[tri];
+        const auto& pos = furnished_->mesh.positions;
+        return (pos[t[1]] - pos[t[0]]).cross(pos[t[2]] - pos[t[0]]).normalized();
+    }
+
     /// Linear radiance arriving along one camera ray.
     Eigen::Vector3f shade(const Eigen::Vector3f& origin, const Eigen::Vector3f& dir, const Hit& hit,
-                          std::size_t pixel, const PhotoOptions& o) const {
+                          std::size_t pixel, const Eigen::Vector3f& to_sun,
+                          const PhotoOptions& o) const {
         if (!hit.valid())
             return detail::exterior_radiance(dir, 5);
         const std::uint32_t tri = hit.triangle;
         const Eigen::Vector3f p = origin + hit.distance * dir;
-        const auto& t = furnished_->mesh.triangles[tri];
-        const auto& pos = furnished_->mesh.positions;
-        Eigen::Vector3f n = (pos[t[1]] - pos[t[0]]).cross(pos[t[2]] - pos[t[0]]).normalized();
+        Eigen::Vector3f n = triangle_normal(tri);
         if (n.dot(dir) > 0)
             n = -n;
         const Surface surf = surface_[tri];
@@ -581,15 +662,7 @@ class PhotoRenderer {
                     alb = Eigen::Vector3f(0.2f, 0.2f, 0.22f);
             }
         } else if (surf == Surface::window) {
-            const float d = hole_distance(polygon, p, n, door, near);
-            bool frame = d > -0.05f;
-            if (near) {
-                const Eigen::Vector3d axis = wall_axis(n.cast<double>());
-                const float s = float(axis.dot(p.cast<double>()));
-                const float sm = 0.5f * (near->s0 + near->s1), zm = 0.5f * (near->z0 + near->z1);
-                frame |= std::abs(s - sm) < 0.025f || std::abs(p.z() - zm) < 0.02f;
-            }
-            if (!frame) // glass: the bright exterior, slightly tinted
+            if (!window_frame(polygon, p, n)) // glass: the bright exterior, slightly tinted
                 return detail::exterior_radiance(dir, 5) * 0.9f;
             alb = Eigen::Vector3f(0.92f, 0.92f, 0.9f);
         }
@@ -604,8 +677,26 @@ class PhotoRenderer {
         const Bvh& bvh = o.furnished ? room_occluders_furnished_[std::size_t(room)]
                                      : room_occluders_empty_[std::size_t(room)];
         const Eigen::Vector3f p_off = p + 2e-3f * n;
-        Eigen::Vector3f light = Eigen::Vector3f::Zero();
         const std::uint64_t seed = o.seed * 0x9e37u + 1;
+        Eigen::Vector3f light = Eigen::Vector3f::Zero();
+        for (int k = 0; k < o.light_samples; ++k)
+            light += incident_light(p_off, n, std::size_t(room), bvh, pixel,
+                                    k == 0 ? seed : detail::mix64(seed + std::uint64_t(k)), o);
+        light /= float(o.light_samples);
+        if (o.sun > 0.0f) {
+            const float cosine = n.dot(to_sun);
+            if (cosine > 0.0f && sunlit(p_off, to_sun, o.furnished ? furnished_->bvh : *empty_))
+                light += Eigen::Vector3f(1.0f, 0.96f, 0.88f) * (o.sun * cosine);
+        }
+        return lin.cwiseProduct(light);
+    }
+
+    /// One sample of the light arriving at p_off (normal n) in `room`: ambient with AO, one lamp
+    /// and one window, each picked at random from `seed` and the pixel.
+    Eigen::Vector3f incident_light(const Eigen::Vector3f& p_off, const Eigen::Vector3f& n,
+                                   std::size_t room, const Bvh& bvh, std::size_t pixel,
+                                   std::uint64_t seed, const PhotoOptions& o) const {
+        Eigen::Vector3f light = Eigen::Vector3f::Zero();
         // Ambient (bounce light) with ambient occlusion.
         float ao = 1.0f;
         if (o.ao_rays > 0) {
@@ -631,8 +722,8 @@ class PhotoRenderer {
             return std::min(count - 1,
                             std::size_t(detail::hash01(seed, pixel, salt) * float(count)));
         };
-        if (room >= 0 && !lamps_[std::size_t(room)].empty()) {
-            const auto& lamps = lamps_[std::size_t(room)];
+        if (!lamps_[room].empty()) {
+            const auto& lamps = lamps_[room];
             const float weight = float(lamps.size());
             const PointLight& l = lamps[pick(lamps.size(), 30)];
             {
@@ -648,8 +739,8 @@ class PhotoRenderer {
                     light += l.color * (weight * 1.6f * l.power * cosine / (0.6f + dist * dist));
             }
         }
-        if (room >= 0 && !windows_[std::size_t(room)].empty()) {
-            const auto& windows = windows_[std::size_t(room)];
+        if (o.window_light > 0.0f && !windows_[room].empty()) {
+            const auto& windows = windows_[room];
             const float weight = float(windows.size());
             const WindowLight& w = windows[pick(windows.size(), 40)];
             {
@@ -664,10 +755,11 @@ class PhotoRenderer {
                 const float area = w.edge_s.norm() * w.edge_t.norm();
                 if (cosine > 0 && emit > 0 && !bvh.occluded({p_off, to, 0.0f, dist - 0.05f}))
                     light += Eigen::Vector3f(1.0f, 1.0f, 1.05f) *
-                             (weight * 1.5f * area * cosine * emit / (0.3f + dist * dist));
+                             (o.window_light * weight * 1.5f * area * cosine * emit /
+                              (0.3f + dist * dist));
             }
         }
-        return lin.cwiseProduct(light);
+        return light;
     }
 
     const scene::Scene* scene_;

@@ -77,6 +77,15 @@ struct TrainingSampleOptions {
     /// and panoramas of a sample do not depend on it.
     double fill_light_prob = 0;
     float fill_light_max = 1.0f;
+    /// Probability that a query photo has sunlight through its windows (PhotoOptions::sun, drawn
+    /// uniformly from [0, sun_max], its direction from the photo's seed): real daylit rooms have
+    /// bright patches on floors and walls, which the network must not take for windows.
+    double sun_prob = 0;
+    float sun_max = 6.0f;
+    /// Probability that a query photo has daylight from its room's windows (PhotoOptions::
+    /// window_light, drawn uniformly from [0, window_light_max]).
+    double window_light_prob = 0;
+    float window_light_max = 2.0f;
 };
 
 /// One reference panorama of a sample.
@@ -315,6 +324,10 @@ inline bool inside_height(const TrainingHome& home, double z) {
     photo.furnished = s.furnished;
     if (detail::hash01(photo.seed, 0xf111) < o.fill_light_prob)
         photo.fill_light = o.fill_light_max * detail::hash01(photo.seed, 0xf112);
+    if (detail::hash01(photo.seed, 0xf113) < o.sun_prob)
+        photo.sun = o.sun_max * detail::hash01(photo.seed, 0xf114);
+    if (detail::hash01(photo.seed, 0xf115) < o.window_light_prob)
+        photo.window_light = o.window_light_max * detail::hash01(photo.seed, 0xf116);
     const int photo_size = o.photo_size > 0 ? o.photo_size : o.query_size;
     s.rgb = home.photo().perspective(
         s.pose, geometry::PinholeCamera::from_fov(s.fov_rad, photo_size, photo_size), photo);
@@ -409,13 +422,17 @@ struct TrainingBatch {
     if (!(o.plain_finish_prob >= 0.0 && o.plain_finish_prob <= 1.0))
         throw config_error("training batch: plain_finish_prob must lie in [0, 1], got " +
                            std::to_string(o.plain_finish_prob));
-    if (!(o.fill_light_prob >= 0.0 && o.fill_light_prob <= 1.0))
-        throw config_error("training batch: fill_light_prob must lie in [0, 1], got " +
-                           std::to_string(o.fill_light_prob));
-    if (!(o.fill_light_max >= 0.0f && o.fill_light_max <= max_fill_light))
-        throw config_error("training batch: fill_light_max must lie in [0, " +
-                           std::to_string(int(max_fill_light)) + "], got " +
-                           std::to_string(o.fill_light_max));
+    const auto check_light = [](const char* name, double prob, float max, float limit) {
+        if (!(prob >= 0.0 && prob <= 1.0))
+            throw config_error("training batch: " + std::string(name) +
+                               "_prob must lie in [0, 1], got " + std::to_string(prob));
+        if (!(max >= 0.0f && max <= limit))
+            throw config_error("training batch: " + std::string(name) + "_max must lie in [0, " +
+                               std::to_string(int(limit)) + "], got " + std::to_string(max));
+    };
+    check_light("fill_light", o.fill_light_prob, o.fill_light_max, max_fill_light);
+    check_light("sun", o.sun_prob, o.sun_max, max_sun);
+    check_light("window_light", o.window_light_prob, o.window_light_max, max_window_light);
     std::vector<std::uint64_t> unique(home_seeds.begin(), home_seeds.end());
     std::sort(unique.begin(), unique.end());
     unique.erase(std::unique(unique.begin(), unique.end()), unique.end());
