@@ -48,7 +48,7 @@ struct PhotoOptions {
     int light_samples = 1;
     /// Direct sunlight through the window glass (linear units; 0: none): the sharp bright
     /// patches that daylit rooms have on their floors and walls. Its direction comes from
-    /// `seed`: any azimuth, 15–55° above the horizon.
+    /// `seed`: 15–55° above the horizon, shining in through a window of the camera's room.
     float sun = 0.0f;
     /// Strength of the windows as area lights into their rooms (0: off, the renders of before
     /// the window lights worked; 1: their designed strength): daylight through the windows.
@@ -281,8 +281,7 @@ class PhotoRenderer {
         const std::size_t n = std::size_t(width) * std::size_t(height);
         std::vector<Hit> hits(n);
         const Eigen::Vector3f origin = position_m.cast<float>();
-        const Bvh& bvh = options.furnished ? furnished_->bvh : *empty_;
-        cast_image(bvh, origin, directions, width, height, hits);
+        cast_image(home_bvh(options), origin, directions, width, height, hits);
         const Camera cam = camera_response(options);
         geometry::ImageU8 img{width, height, 3, std::vector<std::uint8_t>(n * 3)};
         parallel_for(0, height, [&](std::int64_t r) {
@@ -588,13 +587,14 @@ class PhotoRenderer {
     /// 70° of the outward direction of one of the room's windows (it shines in, as in a daylit
     /// photo), or from any side in a room without windows.
     Eigen::Vector3f sun_direction(std::uint64_t seed, std::size_t room) const {
-        float azimuth = 2.0f * float(pi) * detail::hash01(seed, 0x5a1);
+        const float u = detail::hash01(seed, 0x5a1);
+        float azimuth = 2.0f * float(pi) * u;
         if (const auto& windows = windows_[room]; !windows.empty()) {
             const auto pick = std::min(windows.size() - 1, std::size_t(detail::hash01(seed, 0x5a3) *
                                                                        float(windows.size())));
             const Eigen::Vector3f& inward = windows[pick].normal;
-            azimuth = std::atan2(-inward.y(), -inward.x()) +
-                      float(deg_to_rad(70.0)) * (2.0f * detail::hash01(seed, 0x5a1) - 1.0f);
+            azimuth =
+                std::atan2(-inward.y(), -inward.x()) + float(deg_to_rad(70.0)) * (2.0f * u - 1.0f);
         }
         const float elevation = float(deg_to_rad(15.0 + 40.0 * detail::hash01(seed, 0x5a2)));
         return {std::cos(elevation) * std::cos(azimuth), std::cos(elevation) * std::sin(azimuth),
@@ -617,6 +617,11 @@ class PhotoRenderer {
             from = q + 1e-3f * to_sun;
         }
         return false;
+    }
+
+    /// The whole home's BVH, with or without the furniture: what camera and sun rays meet.
+    const Bvh& home_bvh(const PhotoOptions& o) const {
+        return o.furnished ? furnished_->bvh : *empty_;
     }
 
     /// Unit normal of a triangle of the furnished mesh (either orientation).
@@ -685,7 +690,7 @@ class PhotoRenderer {
         light /= float(o.light_samples);
         if (o.sun > 0.0f) {
             const float cosine = n.dot(to_sun);
-            if (cosine > 0.0f && sunlit(p_off, to_sun, o.furnished ? furnished_->bvh : *empty_))
+            if (cosine > 0.0f && sunlit(p_off, to_sun, home_bvh(o)))
                 light += Eigen::Vector3f(1.0f, 0.96f, 0.88f) * (o.sun * cosine);
         }
         return lin.cwiseProduct(light);
