@@ -65,14 +65,14 @@ template <class Config> const testing::SyntheticWeights& weights() {
 /// argument (the reference's 1.2 m, and 0.6 / 0.3 m for 4× / 16× the references).
 template <class Config> void BM_prepare(benchmark::State& state) {
     const Fixture& f = fixture();
-    nn::SpvlocNetwork<Config> net(weights<Config>(), 8);
+    localize::Localizer<Config> loc(weights<Config>());
     localize::PrepareTiming t{};
     localize::GridOverrides step;
     step.step_m = double(state.range(0)) / 100.0;
     const localize::GridSpec grid = localize::apply_overrides(localize::reference_grid, step);
     int refs = 0;
     for (auto _ : state) {
-        const auto r = localize::prepare(f.home, f.renderer, net, grid, "", {}, &t);
+        const auto r = loc.prepare_references(f.renderer, grid, "", {}, &t);
         refs = r.size();
         benchmark::DoNotOptimize(r.features.data());
     }
@@ -89,8 +89,8 @@ template <class Config> void BM_prepare(benchmark::State& state) {
 template <class Config> void BM_localize(benchmark::State& state) {
     const Fixture& f = fixture();
     const int p = int(state.range(0));
-    nn::SpvlocNetwork<Config> net(weights<Config>(), 8);
-    const auto base = localize::prepare(f.home, f.renderer, net, localize::reference_grid, "");
+    localize::Localizer<Config> loc(weights<Config>());
+    const auto base = loc.prepare_references(f.renderer, localize::reference_grid, "");
     localize::ReferenceSet refs = base;
     refs.positions_m.clear();
     refs.rooms.clear();
@@ -103,7 +103,7 @@ template <class Config> void BM_localize(benchmark::State& state) {
         std::copy_n(base.features.data() + std::size_t(k) * chw, chw,
                     refs.features.data() + std::size_t(i) * chw);
     }
-    localize::Localizer<Config> loc(weights<Config>(), refs, &f.renderer);
+    loc.use_references(refs, &f.renderer);
     const localize::LocalizeOptions options =
         state.range(1) ? localize::recommended_options() : localize::LocalizeOptions{};
     localize::LocalizeResult r = loc.localize(f.photo, pi / 2, options); // warm the workspace

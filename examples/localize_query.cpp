@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: Apache-2.0
-/// @file Example: localize a photo in a building model with the mini network: generate a home,
+/// @file Example: localize a photo in a building model with a trained network: generate a home,
 /// render a photo-like query at a pose the localizer is not told, prepare the references
 /// (render + encode once), localize, and compare with the hidden truth.
 ///
@@ -10,7 +10,6 @@
 
 #include <spvloc/geometry/metrics.hpp>
 #include <spvloc/geometry/query_rotation.hpp>
-#include <spvloc/io/safetensors.hpp>
 #include <spvloc/localize.hpp>
 #include <spvloc/render/photo.hpp>
 #include <spvloc/scene/synth.hpp>
@@ -23,7 +22,6 @@ int main(int argc, char** argv) {
 
     // The building model and a query photo from a pose we keep to ourselves.
     const spvloc::scene::Scene home = spvloc::scene::generate_home(21);
-    const spvloc::render::SceneRenderer renderer(home);
     const spvloc::geometry::Pose truth = spvloc::geometry::query_pose(
         home.panoramas.front().position_m, {spvloc::deg_to_rad(40.0), 0.0, 0.0});
     const double fov_rad = spvloc::deg_to_rad(90.0);
@@ -39,15 +37,10 @@ int main(int argc, char** argv) {
                     model.c_str());
         return 0;
     }
-    const spvloc::io::SafeTensors weights(model);
-    weights.require_architecture(spvloc::nn::MiniConfig::name); // this example is built for mini
-
-    // References: one semantic panorama per grid point, encoded once (cacheable on disk with
-    // loc::write_reference_cache). One Localizer per thread may share them.
-    spvloc::nn::SpvlocNetwork<spvloc::nn::MiniConfig> encoder(weights);
-    const loc::ReferenceSet refs =
-        loc::prepare(home, renderer, encoder, loc::room_grid, loc::model_fingerprint(weights));
-    loc::Localizer<spvloc::nn::MiniConfig> localizer(weights, refs, &renderer);
+    // The way in: the weights (any shipped architecture) and the building; the references, one
+    // semantic panorama per grid point, are rendered and encoded once (`spvloc prepare` caches
+    // them on disk, BuildingLocalizer::from_cache reads them back).
+    auto localizer = loc::BuildingLocalizer::from_scene(model, home, loc::room_grid);
     // The best measured pipeline: the top 3 at distinct places, each verified by rendering the
     // model at its pose (a default-constructed LocalizeOptions is the paper's protocol).
     const loc::LocalizeResult result =
@@ -57,7 +50,7 @@ int main(int argc, char** argv) {
     const auto e = spvloc::geometry::pose_error(result.pose, truth);
     std::printf("%d references; estimate (%.2f, %.2f, %.2f) m, yaw %.1f deg; confidence %.2f%s; "
                 "error %.2f m, %.1f deg; %.1f ms\n",
-                refs.size(), p.x(), p.y(), p.z(),
+                localizer.references().size(), p.x(), p.y(), p.z(),
                 spvloc::rad_to_deg(spvloc::geometry::yaw_rad(result.pose)), result.confidence,
                 result.ambiguous ? " (ambiguous)" : "", e.translation_m, e.rotation_deg,
                 result.timing.total_ms);

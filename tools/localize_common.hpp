@@ -70,36 +70,40 @@ inline const std::set<std::string> ranking_options{
     "protocol",          "top",    "refine",       "refine-candidates",
     "candidate-spacing", "verify", "verify-weight"};
 
+/// The ranking flags by the names of the options they set (for check_options' messages).
+inline const localize::OptionNames ranking_flag_names{
+    "--top",    "--refine",       "--refine-candidates", "--candidate-spacing",
+    "--verify", "--verify-weight"};
+
 /// The LocalizeOptions of the ranking flags over `--protocol recommended` (the default,
 /// localize::recommended_options: top 3 spaced 1 m apart, all 3 verified) or `--protocol
 /// paper` (the reference's: top 3 by score, no spacing, verification or refinement):
 /// --top N, --refine K (refinement iterations), --refine-candidates M (refine the best M of
 /// the top N, keep the best-scoring refinement), --candidate-spacing D (metres between the
 /// top N in the floor plane), --verify M (verify the best M of the top N by render-and-compare)
-/// and --verify-weight W (the verification's weight in the ranking score).
+/// and --verify-weight W (the verification's weight in the ranking score). The values are
+/// checked by localize::check_options, which names the flags.
 [[nodiscard]] inline localize::LocalizeOptions ranking_from_args(const Args& args) {
-    localize::LocalizeOptions o;
+    localize::OptionOverrides o;
+    if (args.has("top"))
+        o.top_n = int(args.integer("top", 0, 1, max_top));
+    if (args.has("refine"))
+        o.refine_iterations = int(args.integer("refine", 0, 0, max_refine));
+    if (args.has("refine-candidates"))
+        o.refine_candidates = int(args.integer("refine-candidates", 0, 0, max_top));
+    if (args.has("candidate-spacing"))
+        o.candidate_spacing_m = args.number("candidate-spacing");
+    if (args.has("verify"))
+        o.verify_candidates = int(args.integer("verify", 0, 0, max_top));
+    if (args.has("verify-weight"))
+        o.verify_weight = args.number("verify-weight");
     try {
-        o = localize::protocol_options(args.str("protocol", "recommended"), "--protocol");
+        return localize::apply_overrides(
+            localize::protocol_options(args.str("protocol", "recommended"), "--protocol"), o,
+            ranking_flag_names);
     } catch (const config_error& e) {
         throw usage_error(e.what());
     }
-    o = localize::with_top_n(o, int(args.integer("top", o.top_n, 1, max_top)));
-    o.refine_iterations = int(args.integer("refine", o.refine_iterations, 0, max_refine));
-    o.refine_candidates = int(args.integer("refine-candidates", o.refine_candidates));
-    o.candidate_spacing_m = args.number("candidate-spacing", o.candidate_spacing_m);
-    o.verify_candidates = int(args.integer("verify", o.verify_candidates, 0, o.top_n));
-    o.verify_weight = args.number("verify-weight", o.verify_weight);
-    if (o.refine_candidates < 1 || o.refine_candidates > o.top_n)
-        throw usage_error("--refine-candidates must lie in [1, --top = " + std::to_string(o.top_n) +
-                          "]");
-    if (o.refine_candidates > 1 && o.refine_iterations == 0)
-        throw usage_error("--refine-candidates needs --refine K > 0");
-    if (o.candidate_spacing_m < 0.0) // number() already refuses NaN and infinities
-        throw usage_error("--candidate-spacing must be a distance in metres >= 0");
-    if (o.verify_weight < 0.0)
-        throw usage_error("--verify-weight must be >= 0");
-    return o;
 }
 
 /// Panorama options shared by localize and eval (names of the flags) and their --help.

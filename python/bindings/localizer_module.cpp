@@ -58,21 +58,9 @@ std::optional<geometry::Pose> ground_truth(const std::optional<std::vector<doubl
     return geometry::query_pose({v[0], v[1], v[2]}, {deg_to_rad(v[3]), 0.0, 0.0});
 }
 
-/// The options of `protocol` with the given overrides (unset: the protocol's).
-localize::LocalizeOptions
-options_of(const std::string& protocol, std::optional<int> top, std::optional<int> refine,
-           std::optional<int> refine_candidates, std::optional<double> candidate_spacing,
-           std::optional<int> verify, std::optional<double> verify_weight) {
-    localize::LocalizeOptions o = localize::protocol_options(protocol);
-    if (top)
-        o = localize::with_top_n(o, *top);
-    o.refine_iterations = refine.value_or(o.refine_iterations);
-    o.refine_candidates = refine_candidates.value_or(o.refine_candidates);
-    o.candidate_spacing_m = candidate_spacing.value_or(o.candidate_spacing_m);
-    o.verify_candidates = verify.value_or(o.verify_candidates);
-    o.verify_weight = verify_weight.value_or(o.verify_weight);
-    return o;
-}
+/// The keywords of Localizer.localize by the names of the options they set.
+const localize::OptionNames keyword_names{
+    "top", "refine", "refine_candidates", "candidate_spacing", "verify", "verify_weight"};
 
 /// localize::BuildingLocalizer with the thread count it runs with.
 struct PyLocalizer {
@@ -163,8 +151,10 @@ PYBIND11_MODULE(_core, m) {
                     throw py::value_error("fov_deg: " + std::to_string(fov_deg) +
                                           " must lie in (0, 180) degrees (full horizontal FoV)");
                 const geometry::ImageU8 img = image_of(image, "image");
-                const auto options = options_of(protocol, top, refine, refine_candidates,
-                                                candidate_spacing, verify, verify_weight);
+                const auto options = localize::apply_overrides(
+                    localize::protocol_options(protocol),
+                    {top, refine, refine_candidates, candidate_spacing, verify, verify_weight},
+                    keyword_names);
                 const auto truth = ground_truth(gt);
                 const auto j = self.without_gil([&] {
                     const auto camera = geometry::PinholeCamera::from_fov(deg_to_rad(fov_deg),

@@ -114,7 +114,7 @@ def test_bad_input_is_named(home, from_scene):
         from_scene.localize(image, 180.0)
     with pytest.raises(spvloc.Error, match="protocol must be 'recommended' or 'paper'"):
         from_scene.localize(image, 90.0, protocol="fast")
-    with pytest.raises(spvloc.Error, match="top_n must be at least 1"):
+    with pytest.raises(spvloc.Error, match="top must be at least 1, got 0"):
         from_scene.localize(image, 90.0, top=0)
     with pytest.raises(ValueError, match="gt: expected"):
         from_scene.localize(image, 90.0, gt=(1.0, 2.0))

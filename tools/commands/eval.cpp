@@ -5,8 +5,6 @@
 #include <cstdio>
 #include <filesystem>
 #include <map>
-#include <memory>
-#include <optional>
 #include <string>
 #include <vector>
 
@@ -15,9 +13,6 @@
 #include <spvloc/io/image.hpp>
 #include <spvloc/io/safetensors.hpp>
 #include <spvloc/localize.hpp>
-#include <spvloc/localize/evaluation.hpp>
-#include <spvloc/nn/config.hpp>
-#include <spvloc/scene/s3d.hpp>
 
 #include "cli.hpp"
 #include "localize_common.hpp"
@@ -28,84 +23,6 @@ using spvloc::cli::Args;
 using spvloc::cli::usage_error;
 namespace fs = std::filesystem;
 namespace loc = spvloc::localize;
-
-/// The real localizer as an EvaluationBackend: per scene it reads the folder, renders and
-/// encodes the grid's reference panoramas and builds a Localizer; per query it returns the
-/// top-n poses, the final estimate first (refined when refinement is on); rooms are the scene's.
-template <spvloc::nn::NetworkConfig Config> class NetworkBackend {
-  public:
-    NetworkBackend(const spvloc::io::SafeTensors& weights, const loc::GridSpec& grid,
-                   const loc::LocalizeOptions& options, const loc::PanoramaOptions& panorama)
-        : weights_(&weights), fingerprint_(loc::model_fingerprint(weights)), grid_(grid),
-          options_(options), panorama_(panorama), encoder_(weights) {}
-
-    std::vector<Eigen::Vector3d> prepare(const fs::path& folder) {
-        localizer_.reset();
-        renderer_.reset();
-        scene_ = spvloc::scene::read_scene(folder);
-        renderer_ = std::make_unique<spvloc::render::SceneRenderer>(*scene_);
-        refs_ = loc::prepare(*scene_, *renderer_, encoder_, grid_, fingerprint_);
-        refs_.scene_path = folder.string();
-        if (refs_.size() == 0)
-            throw spvloc::config_error(folder.string() + ": the " +
-                                       std::string(loc::grid_scheme_name(grid_.scheme)) +
-                                       " grid has no reference position on a room floor");
-        localizer_ = std::make_unique<loc::Localizer<Config>>(*weights_, refs_, renderer_.get());
-        return refs_.positions_m;
-    }
-
-    loc::RankedEstimates localize(const spvloc::io::Image& image, double fov_rad) {
-        if (fov_rad >= spvloc::deg_to_rad(loc::panorama_fov_deg)) { // a panorama query
-            const loc::PanoramaResult p = loc::localize_panorama(*localizer_, image, panorama_);
-            loc::RankedEstimates answer;
-            for (const loc::PanoramaHypothesis& h : p.hypotheses) {
-                answer.poses.push_back(h.pose());
-                loc::EstimateSignals s;
-                s.score = h.support;
-                answer.signals.push_back(s);
-            }
-            return answer;
-        }
-        const loc::LocalizeResult r = localizer_->localize(image, fov_rad, options_);
-        loc::RankedEstimates answer{r.ranked_poses()};
-        for (std::size_t i : r.ranking()) {
-            const loc::Candidate& c = r.candidates[i];
-            loc::EstimateSignals s;
-            s.score = c.score;
-            if (!c.refinement.empty())
-                s.refined_score = c.refinement.back().score;
-            if (c.verification >= 0.0f)
-                s.verification = c.verification;
-            answer.signals.push_back(s);
-        }
-        answer.features = r.confidence_features;
-        answer.confidence = r.confidence;
-        return answer;
-    }
-
-    int room_at(double x_m, double y_m) const { return spvloc::scene::room_at(*scene_, x_m, y_m); }
-
-  private:
-    const spvloc::io::SafeTensors* weights_;
-    std::string fingerprint_;
-    loc::GridSpec grid_;
-    loc::LocalizeOptions options_;
-    loc::PanoramaOptions panorama_;
-    spvloc::nn::SpvlocNetwork<Config> encoder_; ///< encodes the reference panoramas
-    std::optional<spvloc::scene::Scene> scene_;
-    std::unique_ptr<spvloc::render::SceneRenderer> renderer_;
-    loc::ReferenceSet refs_;
-    std::unique_ptr<loc::Localizer<Config>> localizer_;
-};
-
-template <spvloc::nn::NetworkConfig Config>
-loc::EvaluationReport evaluate(const loc::TestSet& set, const spvloc::io::SafeTensors& weights,
-                               const loc::GridSpec& grid, const loc::LocalizeOptions& options,
-                               const loc::PanoramaOptions& panorama,
-                               const loc::EvaluationOptions& eval_options) {
-    NetworkBackend<Config> backend(weights, grid, options, panorama);
-    return loc::evaluate_test_set(set, backend, eval_options);
-}
 
 /// --fit-confidence: fits the confidence model on the report's queries and writes the weights
 /// with it as their `confidence` metadata (tensors and the other metadata unchanged).
@@ -160,7 +77,8 @@ int run(const Args& args) {
                                             {model, set.folder / "testset.csv"});
     if (limit > 0 && std::size_t(limit) < set.queries.size())
         set.queries.resize(std::size_t(limit));
-    const spvloc::io::SafeTensors weights(model);
+    loc::LocalizerBackend backend(model, grid, options, panorama);
+    const spvloc::io::SafeTensors& weights = backend.localizer().weights();
     const std::string arch = weights.metadata("architecture").value_or("");
 
     loc::EvaluationOptions eval_options;
@@ -181,10 +99,7 @@ int run(const Args& args) {
                  grid.height_mm * 1e-3, options.top_n, options.refine_iterations,
                  options.refine_candidates, options.candidate_spacing_m, options.verify_candidates,
                  options.verify_weight);
-    const loc::EvaluationReport report =
-        spvloc::localize::with_architecture(weights, [&]<class Config>() {
-            return evaluate<Config>(set, weights, grid, options, panorama, eval_options);
-        });
+    const loc::EvaluationReport report = loc::evaluate_test_set(set, backend, eval_options);
     std::printf("%s", loc::format_report(report).c_str());
     if (args.has("json")) {
         const std::string path = args.str("json");

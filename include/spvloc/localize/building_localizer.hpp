@@ -51,6 +51,16 @@ template <class Fn> decltype(auto) with_architecture(const io::SafeTensors& weig
 /// are serialised (it holds one network workspace), separate objects run concurrently.
 class BuildingLocalizer {
   public:
+    /// Reads the weights at `model_path` and builds the one network that prepares the
+    /// references and localizes against them; it localizes once it has a scene (use_scene).
+    /// Throws io_error, format_error or config_error naming the file.
+    explicit BuildingLocalizer(const std::filesystem::path& model_path)
+        : state_(std::make_unique<State>(model_path)) {
+        state_->engine = with_architecture(state_->weights, [&]<class Config>() {
+            return std::unique_ptr<Engine>(std::make_unique<EngineOf<Config>>(state_->weights));
+        });
+    }
+
     /// Reads the weights at `model_path` and the scene at `scene_path` (a Structured3D folder
     /// or its annotation_3d.json), then renders and encodes the references on `grid`,
     /// reporting (done, total) to `progress`. Throws io_error, format_error or config_error
@@ -59,48 +69,89 @@ class BuildingLocalizer {
                                                       const std::filesystem::path& scene_path,
                                                       const GridSpec& grid = reference_grid,
                                                       const Progress& progress = {}) {
-        auto s = std::make_unique<State>(model_path);
-        s->scene = std::make_unique<scene::Scene>(scene::read_scene(scene_path.string()));
-        s->renderer = std::make_unique<render::SceneRenderer>(*s->scene);
-        with_architecture(s->weights, [&]<class Config>() {
-            nn::SpvlocNetwork<Config> encoder(s->weights, 8);
-            s->refs = prepare(*s->scene, *s->renderer, encoder, grid, model_fingerprint(s->weights),
-                              progress, &s->prepare_timing);
-        });
-        s->refs.scene_path = std::filesystem::absolute(scene_path).string();
-        return BuildingLocalizer(std::move(s));
+        scene::Scene scene = scene::read_scene(scene_path.string()); // before the network
+        BuildingLocalizer b(model_path);
+        b.use_scene(std::move(scene), grid, progress,
+                    std::filesystem::absolute(scene_path).string());
+        return b;
+    }
+
+    /// As above, for a scene in memory (a generated home, one built with scene::SceneBuilder).
+    [[nodiscard]] static BuildingLocalizer from_scene(const std::filesystem::path& model_path,
+                                                      scene::Scene scene,
+                                                      const GridSpec& grid = reference_grid,
+                                                      const Progress& progress = {}) {
+        BuildingLocalizer b(model_path);
+        b.use_scene(std::move(scene), grid, progress);
+        return b;
     }
 
     /// Reads the weights at `model_path` and the references `spvloc prepare` wrote to
-    /// `cache_path`, refusing a cache of another model. With `load_scene` the scene the cache
-    /// names is read too (refinement, verification, room names and the picture need it) and
-    /// the cache is checked against it; a missing scene is then a config_error.
+    /// `cache_path`. With `load_scene` the scene the cache names is read too (refinement,
+    /// verification, room names and the picture need it). The cache is checked once against
+    /// the model and, with the scene, against the scene (check_reference_cache names every
+    /// field that differs; check_reference_positions); a missing scene is then a config_error.
     [[nodiscard]] static BuildingLocalizer from_cache(const std::filesystem::path& model_path,
                                                       const std::filesystem::path& cache_path,
                                                       bool load_scene = true) {
-        auto s = std::make_unique<State>(model_path);
+        ReferenceSet refs = read_reference_cache(cache_path); // before the network
+        BuildingLocalizer b(model_path);
+        State& s = *b.state_;
         const std::string what = "reference cache '" + cache_path.string() + "'";
-        s->refs = read_reference_cache(cache_path);
-        check_reference_cache(s->refs,
-                              {s->weights.metadata("architecture").value_or(""),
-                               model_fingerprint(s->weights), std::nullopt, std::nullopt},
+        s.refs = std::move(refs);
+        const std::string& scene_path = s.refs.scene_path;
+        if (load_scene && !scene_path.empty() && std::filesystem::exists(scene_path))
+            s.scene = std::make_unique<scene::Scene>(scene::read_scene(scene_path));
+        check_reference_cache(s.refs,
+                              {s.weights.metadata("architecture").value_or(""), s.model_fingerprint,
+                               s.scene ? std::optional(scene_fingerprint(*s.scene)) : std::nullopt,
+                               std::nullopt},
                               what);
-        if (load_scene) {
-            const std::string& scene_path = s->refs.scene_path;
-            if (scene_path.empty() || !std::filesystem::exists(scene_path))
-                throw config_error(what + ": its scene '" + scene_path +
-                                   "' is not available (needed for refinement, verification "
-                                   "(on by default: the CLI's --verify 0 goes without) and the "
-                                   "picture)");
-            s->scene = std::make_unique<scene::Scene>(scene::read_scene(scene_path));
-            check_reference_cache(s->refs,
-                                  {s->refs.architecture, s->refs.model_fingerprint,
-                                   scene_fingerprint(*s->scene), std::nullopt},
-                                  what);
-            check_reference_positions(s->refs, *s->scene, what);
-            s->renderer = std::make_unique<render::SceneRenderer>(*s->scene);
+        if (load_scene && !s.scene)
+            throw config_error(what + ": its scene '" + scene_path +
+                               "' is not available (needed for refinement, verification "
+                               "(on by default: the CLI's --verify 0 goes without) and the "
+                               "picture)");
+        if (s.scene) {
+            check_reference_positions(s.refs, *s.scene, what);
+            s.renderer = std::make_unique<render::SceneRenderer>(*s.scene);
         }
-        return BuildingLocalizer(std::move(s));
+        s.engine->use_references(s.refs, s.renderer.get());
+        return b;
+    }
+
+    /// Makes the scene at `scene_path` current: reads it, renders and encodes its references on
+    /// `grid` with the same network (its workspace kept) and localizes against them from now
+    /// on. Throws as from_scene; on a throw the previous scene stays current.
+    void use_scene(const std::filesystem::path& scene_path, const GridSpec& grid = reference_grid,
+                   const Progress& progress = {}) {
+        use_scene(scene::read_scene(scene_path.string()), grid, progress,
+                  std::filesystem::absolute(scene_path).string());
+    }
+
+    /// As above, for a scene in memory; `scene_path` is recorded in the references
+    /// (ReferenceSet::scene_path, informational).
+    void use_scene(scene::Scene scene, const GridSpec& grid = reference_grid,
+                   const Progress& progress = {}, std::string scene_path = {}) {
+        const std::lock_guard lock(state_->busy);
+        auto owned = std::make_unique<scene::Scene>(std::move(scene));
+        auto renderer = std::make_unique<render::SceneRenderer>(*owned);
+        PrepareTiming timing;
+        ReferenceSet refs;
+        try {
+            refs = state_->engine->prepare_references(*renderer, grid, state_->model_fingerprint,
+                                                      progress, &timing);
+        } catch (const config_error& e) { // the grid's: name the scene
+            throw config_error(scene_path.empty() ? e.what() : scene_path + ": " + e.what());
+        }
+        refs.scene_path = std::move(scene_path);
+        // Prepared by this network, and make_grid keeps at least one point: use_references'
+        // checks hold.
+        state_->refs = std::move(refs);
+        state_->scene = std::move(owned);
+        state_->renderer = std::move(renderer);
+        state_->prepare_timing = timing;
+        state_->engine->use_references(state_->refs, state_->renderer.get());
     }
 
     /// Localizes a photo taken with intrinsics `camera` (Localizer::localize).
@@ -135,9 +186,12 @@ class BuildingLocalizer {
     }
 
   private:
-    /// The network behind one architecture.
+    /// The Localizer of one architecture.
     struct Engine {
         virtual ~Engine() = default;
+        virtual ReferenceSet prepare_references(const render::SceneRenderer&, const GridSpec&,
+                                                std::string, const Progress&, PrepareTiming*) = 0;
+        virtual void use_references(const ReferenceSet&, const render::SceneRenderer*) = 0;
         virtual LocalizeResult localize(const geometry::ImageU8&, const geometry::PinholeCamera&,
                                         const LocalizeOptions&) = 0;
         virtual PanoramaResult localize_panorama(const geometry::ImageU8&,
@@ -145,9 +199,17 @@ class BuildingLocalizer {
     };
     template <nn::NetworkConfig Config> struct EngineOf final : Engine {
         Localizer<Config> localizer;
-        EngineOf(const io::SafeTensors& w, const ReferenceSet& refs,
-                 const render::SceneRenderer* renderer)
-            : localizer(w, refs, renderer) {}
+        explicit EngineOf(const io::SafeTensors& w) : localizer(w) {}
+        ReferenceSet prepare_references(const render::SceneRenderer& renderer, const GridSpec& grid,
+                                        std::string model_fp, const Progress& progress,
+                                        PrepareTiming* timing) override {
+            return localizer.prepare_references(renderer, grid, std::move(model_fp), progress,
+                                                timing);
+        }
+        void use_references(const ReferenceSet& refs,
+                            const render::SceneRenderer* renderer) override {
+            localizer.use_references(refs, renderer);
+        }
         LocalizeResult localize(const geometry::ImageU8& image,
                                 const geometry::PinholeCamera& camera,
                                 const LocalizeOptions& options) override {
@@ -160,8 +222,10 @@ class BuildingLocalizer {
     };
     /// Everything the engine points into, on the heap so that moving the object moves none of it.
     struct State {
-        explicit State(const std::filesystem::path& model_path) : weights(model_path) {}
+        explicit State(const std::filesystem::path& model_path)
+            : weights(model_path), model_fingerprint(localize::model_fingerprint(weights)) {}
         io::SafeTensors weights;
+        std::string model_fingerprint;
         std::unique_ptr<scene::Scene> scene;
         std::unique_ptr<render::SceneRenderer> renderer;
         ReferenceSet refs;
@@ -169,13 +233,6 @@ class BuildingLocalizer {
         std::unique_ptr<Engine> engine;
         std::mutex busy;
     };
-
-    explicit BuildingLocalizer(std::unique_ptr<State> s) : state_(std::move(s)) {
-        state_->engine = with_architecture(state_->weights, [&]<class Config>() {
-            return std::unique_ptr<Engine>(std::make_unique<EngineOf<Config>>(
-                state_->weights, state_->refs, state_->renderer.get()));
-        });
-    }
 
     std::unique_ptr<State> state_;
 };

@@ -30,81 +30,13 @@
 #include <spvloc/geometry/pinhole.hpp>
 #include <spvloc/geometry/pose.hpp>
 #include <spvloc/localize/confidence.hpp>
+#include <spvloc/localize/options.hpp>
 #include <spvloc/localize/preprocess.hpp>
 #include <spvloc/localize/reference_set.hpp>
 #include <spvloc/nn/network.hpp>
 #include <spvloc/render/scene_renderer.hpp>
 
 namespace spvloc::localize {
-
-/// With LocalizeOptions::candidate_spacing_m, the spaced candidates are drawn from this many
-/// times top_n of the best references.
-inline constexpr int candidate_pool_factor = 4;
-
-/// Runtime options of one localization.
-struct LocalizeOptions {
-    int top_n = 3;             ///< candidates that get a pose (reference EVAL_TOP3)
-    int refine_iterations = 0; ///< POSE_REFINE.MAX_ITERS (0 in every shipped reference config)
-    /// Candidates refined (best score first, at most top_n); the final estimate is the one whose
-    /// last refinement step scores highest. 1 refines the top-1 only, as the reference does;
-    /// more than 1 needs refine_iterations > 0.
-    int refine_candidates = 1;
-    /// Candidates whose estimates lie closer than this (metres, floor plane) to a better
-    /// candidate's are passed over, so that the top n are distinct places; they are drawn from
-    /// the best candidate_pool_factor · top_n references. 0 takes the top n by score, as the
-    /// reference does.
-    double candidate_spacing_m = 0.0;
-    /// Candidates verified by render-and-compare (best first, at most top_n): the room's
-    /// semantic view at each one's final pose, rendered with the query's camera, is compared
-    /// with the query semantics the layout decoder reads from the photo (Candidate::
-    /// verification); the final estimate is the verified candidate with the highest
-    /// score + verify_weight · verification. 0 verifies nothing, as the reference does.
-    int verify_candidates = 0;
-    double verify_weight = 1.0;
-    bool viewport_box = true;   ///< decode the best anchor's box in the top-1 panorama
-    bool viewport_mask = false; ///< run the mask decoder on the top-1 panorama
-};
-
-/// The pipeline `spvloc localize` and `eval` run by default, the best measured on the selection
-/// set (docs/localization.md, "Verification and confidence"): the top 3 at distinct places
-/// (1 m apart), each verified by render-and-compare, the best score + verification chosen.
-/// A default-constructed LocalizeOptions is the reference's (the paper's) protocol instead.
-[[nodiscard]] inline LocalizeOptions recommended_options() {
-    LocalizeOptions o;
-    o.top_n = 3;
-    o.candidate_spacing_m = 1.0;
-    o.verify_candidates = 3;
-    o.verify_weight = 1.0;
-    return o;
-}
-
-/// The options of a named protocol: "recommended" (recommended_options) or "paper" (the
-/// reference's). Throws config_error naming `what` for another name.
-[[nodiscard]] inline LocalizeOptions protocol_options(std::string_view name,
-                                                      const std::string& what = "protocol") {
-    if (name == "recommended")
-        return recommended_options();
-    if (name == "paper")
-        return {};
-    throw config_error(what + " must be 'recommended' or 'paper', got '" + std::string(name) + "'");
-}
-
-/// `o` keeping the top `top` candidates, verifying no more of them than it keeps.
-[[nodiscard]] inline LocalizeOptions with_top_n(LocalizeOptions o, int top) {
-    o.top_n = top;
-    o.verify_candidates = std::min(o.verify_candidates, top);
-    return o;
-}
-
-/// The options that change candidates and their scores, as one line: a ConfidenceModel is
-/// valid for the options it was fitted with only.
-[[nodiscard]] inline std::string pipeline_key(const LocalizeOptions& o) {
-    char buf[160];
-    std::snprintf(buf, sizeof buf, "top %d, refine %d of %d, spacing %.3g m, verify %d weight %.3g",
-                  o.top_n, o.refine_iterations, o.refine_candidates, o.candidate_spacing_m,
-                  o.verify_candidates, o.verify_weight);
-    return buf;
-}
 
 /// One refinement iteration: the panorama rendered at the previous estimate and its result.
 struct RefinementStep {
@@ -263,17 +195,40 @@ template <nn::NetworkConfig Config> class Localizer {
   public:
     using Network = nn::SpvlocNetwork<Config>;
 
-    /// Builds the network from `weights` (throws config_error for another architecture) and
-    /// checks that `refs` was encoded by this architecture (a finer model check is the cache's,
-    /// see check_reference_cache). `renderer` (of the scene the references come from) is needed
-    /// only for refinement; `refs` and `renderer` must outlive the Localizer.
+    /// Builds the network from `weights` (throws config_error for another architecture); it
+    /// localizes once it has references (prepare_references or use_references).
     template <nn::WeightSource S>
-    Localizer(const S& weights, const ReferenceSet& refs,
-              const render::SceneRenderer* renderer = nullptr, int max_batch = 8)
-        : net_(weights, max_batch), refs_(&refs), renderer_(renderer) {
+    explicit Localizer(const S& weights, int max_batch = 8) : net_(weights, max_batch) {
         if constexpr (nn::HasMetadata<S>)
             if (const auto m = weights.metadata(confidence_metadata_key))
                 confidence_ = ConfidenceModel::from_json(*m, nn::describe_source(weights));
+    }
+
+    /// Builds the network from `weights` and localizes against `refs` (use_references).
+    template <nn::WeightSource S>
+    Localizer(const S& weights, const ReferenceSet& refs,
+              const render::SceneRenderer* renderer = nullptr, int max_batch = 8)
+        : Localizer(weights, max_batch) {
+        use_references(refs, renderer);
+    }
+
+    /// Renders and encodes the references of `renderer`'s scene on `grid` with this network
+    /// (localize::prepare), recording `model_fp` as their model fingerprint. The Localizer
+    /// localizes against them once they are given to use_references.
+    [[nodiscard]] ReferenceSet prepare_references(const render::SceneRenderer& renderer,
+                                                  const GridSpec& grid, std::string model_fp,
+                                                  const Progress& progress = {},
+                                                  PrepareTiming* timing = nullptr) {
+        return prepare(renderer.scene(), renderer, net_, grid, std::move(model_fp), progress,
+                       timing);
+    }
+
+    /// Localizes against `refs` from now on, keeping the network and its workspace (a new scene
+    /// needs no new Localizer). Checks that `refs` was encoded by this architecture (a finer
+    /// model check is the cache's, see check_reference_cache). `renderer` (of the scene the
+    /// references come from) is needed only for refinement and verification; `refs` and
+    /// `renderer` must outlive their use.
+    void use_references(const ReferenceSet& refs, const render::SceneRenderer* renderer) {
         if (refs.architecture != Config::name)
             throw config_error("reference set was encoded by a '" + refs.architecture +
                                "' model, the localizer runs '" + std::string(Config::name) + "'");
@@ -284,10 +239,17 @@ template <nn::NetworkConfig Config> class Localizer {
             throw shape_error("reference features " + s.str() + ", expected " +
                               Network::pano_feature_shape(refs.size()).str());
         net_.pair_terms(refs.features.view(), pair_terms_);
+        refs_ = &refs;
+        renderer_ = renderer;
     }
 
     [[nodiscard]] Network& network() noexcept { return net_; }
-    [[nodiscard]] const ReferenceSet& references() const noexcept { return *refs_; }
+    /// The references it localizes against; config_error before use_references.
+    [[nodiscard]] const ReferenceSet& references() const {
+        if (!refs_)
+            throw config_error("the localizer has no references yet (use_references)");
+        return *refs_;
+    }
 
     /// Localizes a photo whose full horizontal FoV (over its width) is `hfov_rad`.
     /// Throws config_error for a FoV outside (0, π) and shape_error for an empty image.
@@ -311,31 +273,13 @@ template <nn::NetworkConfig Config> class Localizer {
             throw config_error("camera is " + std::to_string(camera.height()) + "x" +
                                std::to_string(camera.width()) + " but the image is " +
                                std::to_string(image.height) + "x" + std::to_string(image.width));
-        if (options.top_n < 1)
-            throw config_error("top_n must be at least 1, got " + std::to_string(options.top_n));
-        if (options.refine_iterations < 0)
-            throw config_error("refine_iterations must be >= 0");
+        check_options(options);
+        if (!refs_)
+            throw config_error("the localizer has no references yet (use_references)");
         if (options.refine_iterations > 0 && !renderer_)
             throw config_error("refinement needs the scene (a SceneRenderer), none was given");
-        if (options.refine_candidates < 1 || options.refine_candidates > options.top_n)
-            throw config_error(
-                "refine_candidates must be in [1, top_n = " + std::to_string(options.top_n) +
-                "], got " + std::to_string(options.refine_candidates));
-        if (!std::isfinite(options.candidate_spacing_m) || options.candidate_spacing_m < 0.0)
-            throw config_error("candidate_spacing_m must be a finite distance >= 0, got " +
-                               std::to_string(options.candidate_spacing_m));
-        if (options.verify_candidates < 0 || options.verify_candidates > options.top_n)
-            throw config_error(
-                "verify_candidates must be in [0, top_n = " + std::to_string(options.top_n) +
-                "], got " + std::to_string(options.verify_candidates));
         if (options.verify_candidates > 0 && !renderer_)
             throw config_error("verification needs the scene (a SceneRenderer), none was given");
-        if (!std::isfinite(options.verify_weight) || options.verify_weight < 0.0)
-            throw config_error("verify_weight must be a finite weight >= 0, got " +
-                               std::to_string(options.verify_weight));
-        if (options.refine_candidates > 1 && options.refine_iterations == 0)
-            throw config_error("refine_candidates = " + std::to_string(options.refine_candidates) +
-                               " re-ranks by refinement, but refine_iterations is 0");
         LocalizeResult res;
         const auto t0 = clock::now();
         preprocess_query(image, Config::query_size, net_.query_normalization(), input_,
@@ -581,8 +525,8 @@ template <nn::NetworkConfig Config> class Localizer {
 
     Network net_;
     tensor::Tensor<float> pair_terms_; ///< the references' query-independent pair part
-    const ReferenceSet* refs_;
-    const render::SceneRenderer* renderer_;
+    const ReferenceSet* refs_ = nullptr;
+    const render::SceneRenderer* renderer_ = nullptr;
     nn::QueryFeatures query_;
     nn::PoseOutputs pose_out_;
     tensor::Tensor<float> selected_, r_star_, r_star_up_, pano_, embedding_, layout_;
