@@ -74,8 +74,8 @@ void run(const io::SafeTensors& weights, const io::SafeTensors& io, int panos, i
 
 int main(int argc, char** argv) {
     if (argc < 4) {
-        std::fprintf(stderr, "usage: %s paper|resnet18|mini WEIGHTS IO [--panos P] [--reps N]\n",
-                     argv[0]);
+        std::fprintf(stderr, "usage: %s CONFIG WEIGHTS IO [--panos P] [--reps N]  (CONFIG: %s)\n",
+                     argv[0], nn::shipped_config_names().c_str());
         return 2;
     }
     int panos = 40, reps = 5;
@@ -89,14 +89,7 @@ int main(int argc, char** argv) {
         const std::string config = argv[1];
         const io::SafeTensors weights(argv[2]), io(argv[3]);
         std::printf("threads %d\n", thread_count());
-        if (config == "paper")
-            run<nn::PaperConfig>(weights, io, panos, reps);
-        else if (config == "resnet18")
-            run<nn::ResNet18Config>(weights, io, panos, reps);
-        else if (config == "mini")
-            run<nn::MiniConfig>(weights, io, panos, reps);
-        else
-            throw config_error("unknown configuration '" + config + "'");
+        nn::dispatch(config, [&]<class Config>() { run<Config>(weights, io, panos, reps); });
     } catch (const std::exception& e) {
         std::fprintf(stderr, "error: %s\n", e.what());
         return 1;

@@ -37,9 +37,7 @@ int main(int argc, char** argv) {
             std::printf("  %s %s\n", names[i].c_str(),
                         spvloc::tensor::shape_string(file.find(names[i])->shape).c_str());
         const std::string arch = file.metadata("architecture").value_or("(none)");
-        const bool known =
-            arch == spvloc::nn::PaperConfig::name || arch == spvloc::nn::ResNet18Config::name ||
-            arch == spvloc::nn::MiniConfig::name || arch == spvloc::nn::MiniDeepConfig::name;
+        const bool known = spvloc::nn::is_shipped_config(arch);
         std::printf("architecture '%s': %s\n", arch.c_str(),
                     known ? "loads into the configuration of that name (docs/networks.md)"
                           : "not a shipped configuration");

@@ -56,18 +56,24 @@ if(TARGET spvloc::image_io)
   target_link_libraries(spvloc_header_check PRIVATE spvloc::image_io)
 endif()
 
-# Compile tests of the NetworkConfig concept: a valid configuration compiles, and an invalid
-# one fails with an error naming the concept (the build runs as the test).
-foreach(expect IN ITEMS valid invalid)
-  set(target spvloc_compile_${expect}_network_config)
-  add_executable(${target} EXCLUDE_FROM_ALL compile/network_config.cpp)
-  target_link_libraries(${target} PRIVATE spvloc spvloc_project_flags)
-  add_test(NAME compile_${expect}_network_config
-    COMMAND ${CMAKE_COMMAND} --build ${PROJECT_BINARY_DIR} --target ${target})
+# Compile tests of the NetworkConfig and ReferenceGrid concepts: a valid configuration or grid
+# policy compiles (SPVLOC_VALID_<WHAT>), and an invalid one fails with an error naming the concept
+# (the build runs as the test).
+foreach(concept IN ITEMS network_config reference_grid)
+  foreach(expect IN ITEMS valid invalid)
+    set(target spvloc_compile_${expect}_${concept})
+    add_executable(${target} EXCLUDE_FROM_ALL compile/${concept}.cpp)
+    target_link_libraries(${target} PRIVATE spvloc spvloc_project_flags)
+    add_test(NAME compile_${expect}_${concept}
+      COMMAND ${CMAKE_COMMAND} --build ${PROJECT_BINARY_DIR} --target ${target})
+  endforeach()
 endforeach()
 target_compile_definitions(spvloc_compile_valid_network_config PRIVATE SPVLOC_VALID_CONFIG)
+target_compile_definitions(spvloc_compile_valid_reference_grid PRIVATE SPVLOC_VALID_GRID)
 set_tests_properties(compile_invalid_network_config PROPERTIES
   PASS_REGULAR_EXPRESSION "satisfaction of [^ ]*NetworkConfig<")
+set_tests_properties(compile_invalid_reference_grid PROPERTIES
+  PASS_REGULAR_EXPRESSION "satisfaction of [^ ]*ReferenceGrid<")
 
 # Module boundaries (DESIGN.md section 2): arrows point down only.
 add_test(NAME module_boundaries

@@ -52,7 +52,8 @@ geometry::ImageU8 photo(const scene::Scene& home, const Eigen::Vector3d& at) {
 
 const geometry::PinholeCamera camera = geometry::PinholeCamera::from_fov(pi / 2, 128, 128);
 
-/// Scores and candidate poses of two results are the same.
+/// Scores and candidate rotations of two results are the same, positions to 1 µm (a cache
+/// stores reference positions as float32).
 void check_same(const localize::LocalizeResult& a, const localize::LocalizeResult& b) {
     REQUIRE(a.scores.size() == b.scores.size());
     for (std::size_t i = 0; i < a.scores.size(); ++i)
@@ -60,7 +61,8 @@ void check_same(const localize::LocalizeResult& a, const localize::LocalizeResul
     REQUIRE(a.candidates.size() == b.candidates.size());
     for (std::size_t i = 0; i < a.candidates.size(); ++i) {
         CHECK(a.candidates[i].pose.rotation() == b.candidates[i].pose.rotation());
-        CHECK(a.candidates[i].pose.position_m() == b.candidates[i].pose.position_m());
+        CHECK((a.candidates[i].pose.position_m() - b.candidates[i].pose.position_m()).norm() <
+              1e-6);
     }
 }
 
@@ -130,6 +132,38 @@ TEST_SUITE("localize") {
         building.use_scene(home_b, localize::reference_grid);
         CHECK(building.scene()->rooms.size() == home_b.rooms.size());
         CHECK(building.references().grid.scheme == localize::GridScheme::global);
+    }
+
+    TEST_CASE("a user-supplied grid policy places the references; a cache keeps it as listed") {
+        /// A policy of the user's: one reference per room, the first of its per-room lattice.
+        struct OnePerRoom {
+            [[nodiscard]] std::vector<localize::GridPoint> points(const scene::Scene& s) const {
+                std::vector<localize::GridPoint> out;
+                for (const auto& p : localize::make_grid(s, localize::room_grid))
+                    if (out.empty() || out.back().room != p.room)
+                        out.push_back(p);
+                return out;
+            }
+            [[nodiscard]] localize::GridSpec spec() const { return localize::ListedGrid::spec(); }
+        };
+        static_assert(localize::ReferenceGrid<OnePerRoom>);
+        const scene::Scene home = scene::generate_home(5);
+        auto building = localize::BuildingLocalizer::from_scene(weight_file(), home, OnePerRoom{});
+        const localize::ReferenceSet& refs = building.references();
+        CHECK(refs.size() == int(home.rooms.size()));
+        CHECK(refs.grid.scheme == localize::GridScheme::listed);
+        const auto cache = out_dir / "one_per_room.cache";
+        localize::write_reference_cache(cache, refs);
+        CHECK(localize::read_reference_cache(cache).grid == localize::ListedGrid::spec());
+        auto from_cache = localize::BuildingLocalizer::from_cache(weight_file(), cache, false);
+        const auto img = photo(home, home.panoramas.front().position_m);
+        check_same(from_cache.localize(img, camera), building.localize(img, camera));
+
+        // The same positions as a ListedGrid give the same references.
+        const std::vector<Eigen::Vector3d> positions = refs.positions_m;
+        building.use_scene(home, localize::ListedGrid{OnePerRoom{}.points(home)});
+        CHECK(building.references().positions_m == positions);
+        CHECK(building.references().grid.scheme == localize::GridScheme::listed);
     }
 
     TEST_CASE("LocalizerBackend evaluates a test set with one network, scene after scene") {

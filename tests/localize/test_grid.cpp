@@ -1,5 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 /// @file Reference grids (global and per room) and query preprocessing.
+#include <cmath>
+
 #include <doctest/doctest.h>
 
 #include <spvloc/localize/grid.hpp>
@@ -31,7 +33,7 @@ TEST_SUITE("localize") {
 
     TEST_CASE("per-room grid keeps the inset and covers every room") {
         const scene::Scene s = test::two_rooms();
-        const auto pts = localize::make_grid<localize::room_grid>(s);
+        const auto pts = localize::make_grid(s, localize::room_grid);
         // Room A: shrunk box [0.2, 3.8] x [0.2, 2.8], step 1.2 -> 3 x 3; room B: [4.2, 6.8] x
         // [0.2, 2.8], step min(2.6/2, 1.2) = 1.2 -> 3 x 3.
         int in_a = 0, in_b = 0;
@@ -48,12 +50,12 @@ TEST_SUITE("localize") {
         CHECK(in_b == 9);
     }
 
-    TEST_CASE("runtime overrides change a compile-time grid policy") {
+    TEST_CASE("runtime overrides change a grid") {
         const scene::Scene s = test::two_rooms();
         localize::GridOverrides o;
         o.step_m = 0.6;
         o.height_m = 1.6;
-        const auto pts = localize::make_grid<localize::reference_grid>(s, o);
+        const auto pts = localize::apply_overrides(localize::reference_grid, o).points(s);
         CHECK(pts.size() > 12);
         CHECK(pts.front().position_m.z() == doctest::Approx(1.6));
         const GridSpec spec = localize::apply_overrides(localize::reference_grid, o);
@@ -77,7 +79,7 @@ TEST_SUITE("localize") {
             b.add_horizontal(scene::SemanticClass::floor, {{5, 0}, {7, 0}, {5, 0.3}}, 0.0);
         b.add_room(2, "nook", {f2});
         const scene::Scene s = b.take();
-        const auto pts = localize::make_grid<localize::room_grid>(s);
+        const auto pts = localize::make_grid(s, localize::room_grid);
         REQUIRE(pts.size() == 5);
         for (int i = 0; i < 4; ++i) {
             CHECK(pts[std::size_t(i)].room == 0);
@@ -92,7 +94,7 @@ TEST_SUITE("localize") {
     TEST_CASE("every room of generated homes gets a reference in the per-room grid") {
         for (std::uint64_t seed : {1u, 7u, 42u}) {
             const scene::Scene s = scene::generate_home(seed);
-            const auto pts = localize::make_grid<localize::room_grid>(s);
+            const auto pts = localize::make_grid(s, localize::room_grid);
             std::vector<int> count(s.rooms.size(), 0);
             for (const auto& p : pts) {
                 count[std::size_t(p.room)]++;
@@ -144,6 +146,42 @@ TEST_SUITE("localize") {
             CHECK_THROWS_WITH_AS((void)localize::make_grid(b.scene(), spec),
                                  doctest::Contains("lies outside every room"), config_error);
         }
+    }
+
+    TEST_CASE("a listed grid gives the caller's positions, each checked against the scene") {
+        const scene::Scene s = test::two_rooms(); // rooms [0, 4] and [4, 7] x [0, 3], 2.6 m high
+        const localize::ListedGrid listed{{{{1.0, 1.0, 1.4}, 0}, {{5.5, 2.0, 1.2}, 1}}};
+        const auto pts = listed.points(s);
+        REQUIRE(pts.size() == 2);
+        CHECK(pts[1].position_m == Eigen::Vector3d(5.5, 2.0, 1.2));
+        CHECK(pts[1].room == 1);
+        CHECK(listed.spec().scheme == GridScheme::listed);
+        CHECK(localize::grid_scheme_name(GridScheme::listed) == "listed");
+        struct Bad {
+            localize::GridPoint point;
+            const char* message;
+        };
+        for (const Bad& bad : {
+                 Bad{{{5.5, 2.0, 1.4}, 0}, "position 0 at (5.5"}, // in room 1, said room 0
+                 Bad{{{1.0, 1.0, 1.4}, 2}, "not on the floor of its room 2"},
+                 Bad{{{1.0, 1.0, -0.5}, 0}, "is not between the floor"},
+                 Bad{{{1.0, 1.0, 9.0}, 0}, "is not between the floor"},
+                 Bad{{{std::nan(""), 1.0, 1.4}, 0}, "not on the floor"},
+             }) {
+            CAPTURE(bad.message);
+            CHECK_THROWS_WITH_AS((void)localize::ListedGrid{{bad.point}}.points(s),
+                                 doctest::Contains(bad.message), config_error);
+        }
+        CHECK_THROWS_WITH_AS((void)localize::ListedGrid{}.points(s),
+                             doctest::Contains("no position given"), config_error);
+        // A listed grid has no lattice to make; the CLI's --grid cannot name it, a cache can.
+        CHECK_THROWS_WITH_AS((void)localize::make_grid(s, listed.spec()),
+                             doctest::Contains("has no lattice"), config_error);
+        CHECK_THROWS_AS((void)localize::parse_grid_scheme("listed"), config_error);
+        CHECK(localize::parse_grid_scheme("listed", true) == GridScheme::listed);
+        static_assert(localize::ReferenceGrid<GridSpec> &&
+                      localize::ReferenceGrid<localize::ListedGrid>);
+        static_assert(!localize::ReferenceGrid<int>);
     }
 
     TEST_CASE("antialiased resize weights match PIL's triangle filter") {

@@ -27,24 +27,14 @@
 namespace spvloc::localize {
 
 /// Calls `fn.template operator()<Config>()` with the configuration named by the file's
-/// architecture metadata and returns its result. Throws config_error naming the file when the
-/// metadata is missing or names no shipped configuration.
+/// architecture metadata (nn::dispatch) and returns its result. Throws config_error naming the
+/// file when the metadata is missing or names no shipped configuration.
 template <class Fn> decltype(auto) with_architecture(const io::SafeTensors& weights, Fn&& fn) {
     const auto arch = weights.metadata("architecture");
     if (!arch)
-        throw config_error(
-            weights.path() +
-            ": no 'architecture' metadata; expected paper, resnet18, mini or mini-deep");
-    if (*arch == nn::PaperConfig::name)
-        return fn.template operator()<nn::PaperConfig>();
-    if (*arch == nn::ResNet18Config::name)
-        return fn.template operator()<nn::ResNet18Config>();
-    if (*arch == nn::MiniConfig::name)
-        return fn.template operator()<nn::MiniConfig>();
-    if (*arch == nn::MiniDeepConfig::name)
-        return fn.template operator()<nn::MiniDeepConfig>();
-    throw config_error(weights.path() + ": architecture '" + *arch +
-                       "' is not one of paper, resnet18, mini, mini-deep");
+        throw config_error(weights.path() + ": no 'architecture' metadata; expected one of " +
+                           nn::shipped_config_names());
+    return nn::dispatch(*arch, fn, weights.path() + ": architecture");
 }
 
 /// Localizes photos and panoramas in one building. Movable, not copyable; calls on one object
@@ -62,13 +52,14 @@ class BuildingLocalizer {
     }
 
     /// Reads the weights at `model_path` and the scene at `scene_path` (a Structured3D folder
-    /// or its annotation_3d.json), then renders and encodes the references on `grid`,
-    /// reporting (done, total) to `progress`. Throws io_error, format_error or config_error
+    /// or its annotation_3d.json), then renders and encodes the references at the points of
+    /// `grid` (a lattice GridSpec, a ListedGrid or any ReferenceGrid policy), reporting (done,
+    /// total) to `progress`. Throws io_error, format_error or config_error
     /// naming the file at fault.
-    [[nodiscard]] static BuildingLocalizer from_scene(const std::filesystem::path& model_path,
-                                                      const std::filesystem::path& scene_path,
-                                                      const GridSpec& grid = reference_grid,
-                                                      const Progress& progress = {}) {
+    template <ReferenceGrid Grid = GridSpec>
+    [[nodiscard]] static BuildingLocalizer
+    from_scene(const std::filesystem::path& model_path, const std::filesystem::path& scene_path,
+               const Grid& grid = reference_grid, const Progress& progress = {}) {
         scene::Scene scene = scene::read_scene(scene_path.string()); // before the network
         BuildingLocalizer b(model_path);
         b.use_scene(std::move(scene), grid, progress,
@@ -77,10 +68,10 @@ class BuildingLocalizer {
     }
 
     /// As above, for a scene in memory (a generated home, one built with scene::SceneBuilder).
-    [[nodiscard]] static BuildingLocalizer from_scene(const std::filesystem::path& model_path,
-                                                      scene::Scene scene,
-                                                      const GridSpec& grid = reference_grid,
-                                                      const Progress& progress = {}) {
+    template <ReferenceGrid Grid = GridSpec>
+    [[nodiscard]] static BuildingLocalizer
+    from_scene(const std::filesystem::path& model_path, scene::Scene scene,
+               const Grid& grid = reference_grid, const Progress& progress = {}) {
         BuildingLocalizer b(model_path);
         b.use_scene(std::move(scene), grid, progress);
         return b;
@@ -123,7 +114,8 @@ class BuildingLocalizer {
     /// Makes the scene at `scene_path` current: reads it, renders and encodes its references on
     /// `grid` with the same network (its workspace kept) and localizes against them from now
     /// on. Throws as from_scene; on a throw the previous scene stays current.
-    void use_scene(const std::filesystem::path& scene_path, const GridSpec& grid = reference_grid,
+    template <ReferenceGrid Grid = GridSpec>
+    void use_scene(const std::filesystem::path& scene_path, const Grid& grid = reference_grid,
                    const Progress& progress = {}) {
         use_scene(scene::read_scene(scene_path.string()), grid, progress,
                   std::filesystem::absolute(scene_path).string());
@@ -131,7 +123,8 @@ class BuildingLocalizer {
 
     /// As above, for a scene in memory; `scene_path` is recorded in the references
     /// (ReferenceSet::scene_path, informational).
-    void use_scene(scene::Scene scene, const GridSpec& grid = reference_grid,
+    template <ReferenceGrid Grid = GridSpec>
+    void use_scene(scene::Scene scene, const Grid& grid = reference_grid,
                    const Progress& progress = {}, std::string scene_path = {}) {
         const std::lock_guard lock(state_->busy);
         auto owned = std::make_unique<scene::Scene>(std::move(scene));
@@ -139,8 +132,8 @@ class BuildingLocalizer {
         PrepareTiming timing;
         ReferenceSet refs;
         try {
-            refs = state_->engine->prepare_references(*renderer, grid, state_->model_fingerprint,
-                                                      progress, &timing);
+            refs = state_->engine->prepare_references(*renderer, {grid.points(*owned), grid.spec()},
+                                                      state_->model_fingerprint, progress, &timing);
         } catch (const config_error& e) { // the grid's: name the scene
             throw config_error(scene_path.empty() ? e.what() : scene_path + ": " + e.what());
         }
@@ -186,10 +179,19 @@ class BuildingLocalizer {
     }
 
   private:
+    /// A grid whose points are made (by use_scene's grid, before the engine's virtual call).
+    struct MadeGrid {
+        std::vector<GridPoint> made;
+        GridSpec recorded;
+        [[nodiscard]] const std::vector<GridPoint>& points(const scene::Scene&) const {
+            return made;
+        }
+        [[nodiscard]] GridSpec spec() const { return recorded; }
+    };
     /// The Localizer of one architecture.
     struct Engine {
         virtual ~Engine() = default;
-        virtual ReferenceSet prepare_references(const render::SceneRenderer&, const GridSpec&,
+        virtual ReferenceSet prepare_references(const render::SceneRenderer&, const MadeGrid&,
                                                 std::string, const Progress&, PrepareTiming*) = 0;
         virtual void use_references(const ReferenceSet&, const render::SceneRenderer*) = 0;
         virtual LocalizeResult localize(const geometry::ImageU8&, const geometry::PinholeCamera&,
@@ -200,7 +202,7 @@ class BuildingLocalizer {
     template <nn::NetworkConfig Config> struct EngineOf final : Engine {
         Localizer<Config> localizer;
         explicit EngineOf(const io::SafeTensors& w) : localizer(w) {}
-        ReferenceSet prepare_references(const render::SceneRenderer& renderer, const GridSpec& grid,
+        ReferenceSet prepare_references(const render::SceneRenderer& renderer, const MadeGrid& grid,
                                         std::string model_fp, const Progress& progress,
                                         PrepareTiming* timing) override {
             return localizer.prepare_references(renderer, grid, std::move(model_fp), progress,

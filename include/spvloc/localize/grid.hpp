@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <concepts>
 #include <cstdint>
 #include <limits>
 #include <optional>
@@ -27,30 +28,57 @@ namespace spvloc::localize {
 enum class GridScheme : std::uint8_t {
     global, ///< scene-wide lattice, points on some room floor (reference default)
     rooms,  ///< per room, inside the floor shrunk by the inset (reference "advanced" grid)
+    listed, ///< positions the caller lists (ListedGrid); no lattice
 };
 
-/// "global" or "rooms".
+/// "global", "rooms" or "listed".
 [[nodiscard]] inline std::string_view grid_scheme_name(GridScheme s) noexcept {
-    return s == GridScheme::global ? "global" : "rooms";
+    return s == GridScheme::global ? "global" : s == GridScheme::rooms ? "rooms" : "listed";
 }
 
-/// Parses "global" or "rooms"; throws config_error naming the text otherwise.
-[[nodiscard]] inline GridScheme parse_grid_scheme(std::string_view text) {
+/// Parses "global" or "rooms" (a lattice, as the CLI's --grid names it), and "listed" too with
+/// `listed_too` (a reference cache's record); throws config_error naming the text otherwise.
+[[nodiscard]] inline GridScheme parse_grid_scheme(std::string_view text, bool listed_too = false) {
     if (text == "global")
         return GridScheme::global;
     if (text == "rooms")
         return GridScheme::rooms;
-    throw config_error("grid scheme must be 'global' or 'rooms', got '" + std::string(text) + "'");
+    if (listed_too && text == "listed")
+        return GridScheme::listed;
+    throw config_error(std::string("grid scheme must be 'global' or 'rooms'") +
+                       (listed_too ? " (or 'listed')" : "") + ", got '" + std::string(text) + "'");
 }
 
-/// A reference grid, in integer millimetres so that it is a structural type usable as a
-/// template argument (a compile-time grid policy) and compares exactly in cache files.
+/// One reference position.
+struct GridPoint {
+    Eigen::Vector3d position_m = Eigen::Vector3d::Zero();
+    int room = -1; ///< index into Scene::rooms
+};
+
+/// A lattice grid (global or per room), in integer millimetres so that it is a structural type
+/// (usable as a constant) and compares exactly in cache files. It is a ReferenceGrid: the grid
+/// the CLI's flags choose at run time.
 struct GridSpec {
     GridScheme scheme = GridScheme::global;
     int step_mm = 1200;   ///< lattice step (TEST.POSE_SAMPLE_STEP)
     int height_mm = 1400; ///< absolute camera height z (TEST.CAMERA_HEIGHT)
     int inset_mm = 200;   ///< rooms scheme: distance kept from the walls
     friend constexpr bool operator==(const GridSpec&, const GridSpec&) = default;
+
+    /// make_grid(scene, *this).
+    [[nodiscard]] std::vector<GridPoint> points(const scene::Scene& scene) const;
+    [[nodiscard]] constexpr GridSpec spec() const noexcept { return *this; }
+};
+
+/// A grid policy: where the reference panoramas of a scene go. A value of the policy type holds
+/// its runtime parameters; `points(scene)` gives the positions (each on its room's floor) and
+/// `spec()` what a reference cache records of it (GridSpec: the scheme and its parameters).
+/// GridSpec (the global and per-room lattices) and ListedGrid (positions the caller lists) are
+/// the shipped ones; localize::prepare and Localizer::prepare_references take any.
+template <class G>
+concept ReferenceGrid = requires(const G& grid, const scene::Scene& scene) {
+    { grid.points(scene) } -> std::convertible_to<std::vector<GridPoint>>;
+    { grid.spec() } -> std::convertible_to<GridSpec>;
 };
 
 /// The reference's evaluation grid: global, 1.2 m step, z = 1.4 m.
@@ -85,18 +113,6 @@ struct GridOverrides {
         spec.inset_mm = to_mm(*o.inset_m, "inset", 0.0);
     return spec;
 }
-
-/// A compile-time grid policy: `GridPolicy<reference_grid>::spec`.
-template <GridSpec Spec> struct GridPolicy {
-    static_assert(Spec.step_mm > 0 && Spec.inset_mm >= 0, "grid step must be positive");
-    static constexpr GridSpec spec = Spec;
-};
-
-/// One reference position.
-struct GridPoint {
-    Eigen::Vector3d position_m = Eigen::Vector3d::Zero();
-    int room = -1; ///< index into Scene::rooms
-};
 
 namespace detail {
 
@@ -290,6 +306,9 @@ inline double wall_distance(const std::vector<std::vector<Eigen::Vector2d>>& loo
 /// above every ceiling, for instance).
 [[nodiscard]] inline std::vector<GridPoint> make_grid(const scene::Scene& scene,
                                                       const GridSpec& spec) {
+    if (spec.scheme == GridScheme::listed)
+        throw config_error("a listed grid has no lattice: its positions are the caller's "
+                           "(ListedGrid)");
     if (spec.step_mm <= 0)
         throw config_error("grid step " + std::to_string(spec.step_mm) + " mm must be positive");
     if (!has_floors(scene))
@@ -319,11 +338,49 @@ inline double wall_distance(const std::vector<std::vector<Eigen::Vector2d>>& loo
     return pts;
 }
 
-/// make_grid of a compile-time policy with runtime overrides.
-template <GridSpec Spec>
-[[nodiscard]] std::vector<GridPoint> make_grid(const scene::Scene& scene,
-                                               const GridOverrides& overrides = {}) {
-    return make_grid(scene, apply_overrides(GridPolicy<Spec>::spec, overrides));
+inline std::vector<GridPoint> GridSpec::points(const scene::Scene& scene) const {
+    return make_grid(scene, *this);
 }
+
+/// Throws config_error naming `what` unless `p` lies on the floor of its room of `scene`,
+/// strictly between that floor and its ceiling: a reference anywhere else would be rendered
+/// from inside a wall or another room.
+inline void check_grid_point(const scene::Scene& scene, const GridPoint& p,
+                             const std::string& what) {
+    const Eigen::Vector3d& x = p.position_m;
+    const auto at = [&] {
+        return what + " at (" + std::to_string(x.x()) + ", " + std::to_string(x.y()) + ", " +
+               std::to_string(x.z()) + ") m";
+    };
+    if (!x.allFinite() || p.room < 0 || p.room >= int(scene.rooms.size()) ||
+        !scene::room_contains(scene, p.room, x.x(), x.y()))
+        throw config_error(at() + " is not on the floor of its room " + std::to_string(p.room) +
+                           " of the scene");
+    const auto [floor_z, ceiling_z] = detail::floor_to_ceiling(scene, p.room);
+    if (!(x.z() > floor_z && x.z() < ceiling_z))
+        throw config_error(at() + " is not between the floor (" + std::to_string(floor_z) +
+                           " m) and the ceiling (" + std::to_string(ceiling_z) +
+                           " m) of its room " + std::to_string(p.room));
+}
+
+/// A user-supplied grid: the positions the caller lists (surveyed spots, the places a robot can
+/// reach), each with its room, checked against the scene (check_grid_point). Recorded as the
+/// scheme "listed".
+struct ListedGrid {
+    std::vector<GridPoint> positions;
+
+    [[nodiscard]] std::vector<GridPoint> points(const scene::Scene& scene) const {
+        if (positions.empty())
+            throw config_error("listed grid: no position given");
+        for (std::size_t i = 0; i < positions.size(); ++i)
+            check_grid_point(scene, positions[i], "listed grid: position " + std::to_string(i));
+        return positions;
+    }
+    [[nodiscard]] static constexpr GridSpec spec() noexcept {
+        return {GridScheme::listed, 0, 0, 0};
+    }
+};
+
+static_assert(ReferenceGrid<GridSpec> && ReferenceGrid<ListedGrid>);
 
 } // namespace spvloc::localize

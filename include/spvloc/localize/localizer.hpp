@@ -212,11 +212,13 @@ template <nn::NetworkConfig Config> class Localizer {
         use_references(refs, renderer);
     }
 
-    /// Renders and encodes the references of `renderer`'s scene on `grid` with this network
-    /// (localize::prepare), recording `model_fp` as their model fingerprint. The Localizer
-    /// localizes against them once they are given to use_references.
+    /// Renders and encodes the references of `renderer`'s scene at the points of `grid` (any
+    /// ReferenceGrid policy) with this network (localize::prepare), recording `model_fp` as
+    /// their model fingerprint. The Localizer localizes against them once they are given to
+    /// use_references.
+    template <ReferenceGrid Grid>
     [[nodiscard]] ReferenceSet prepare_references(const render::SceneRenderer& renderer,
-                                                  const GridSpec& grid, std::string model_fp,
+                                                  const Grid& grid, std::string model_fp,
                                                   const Progress& progress = {},
                                                   PrepareTiming* timing = nullptr) {
         return prepare(renderer.scene(), renderer, net_, grid, std::move(model_fp), progress,

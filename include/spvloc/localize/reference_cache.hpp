@@ -122,7 +122,7 @@ inline void write_reference_cache(const std::filesystem::path& path, const Refer
     refs.scene_fingerprint = meta("scene_fingerprint");
     refs.scene_path = st.metadata("scene_path").value_or("");
     try {
-        refs.grid.scheme = parse_grid_scheme(meta("grid_scheme"));
+        refs.grid.scheme = parse_grid_scheme(meta("grid_scheme"), /*listed_too=*/true);
     } catch (const config_error& e) {
         throw format_error(where + ": " + e.what());
     }
@@ -194,19 +194,12 @@ inline void check_reference_cache(const ReferenceSet& refs, const CacheExpectati
 }
 
 /// Throws config_error when a reference of `refs` does not lie on the floor of its room in
-/// `scene` (a room index out of range, or a position outside that room): a cache whose
-/// fingerprint matches but whose positions do not would give poses elsewhere.
+/// `scene`, between floor and ceiling (check_grid_point): a cache whose fingerprint matches but
+/// whose positions do not would give poses elsewhere.
 inline void check_reference_positions(const ReferenceSet& refs, const scene::Scene& scene,
                                       const std::string& what = "reference cache") {
-    for (int i = 0; i < refs.size(); ++i) {
-        const Eigen::Vector3d& p = refs.positions_m[std::size_t(i)];
-        const int room = refs.rooms[std::size_t(i)];
-        if (room < 0 || room >= int(scene.rooms.size()) ||
-            !scene::room_contains(scene, room, p.x(), p.y()))
-            throw config_error(what + ": reference " + std::to_string(i) + " at (" +
-                               std::to_string(p.x()) + ", " + std::to_string(p.y()) +
-                               ") m is not on the floor of its room " + std::to_string(room) +
-                               " of the scene (run `spvloc prepare` again)");
-    }
+    for (int i = 0; i < refs.size(); ++i)
+        check_grid_point(scene, {refs.positions_m[std::size_t(i)], refs.rooms[std::size_t(i)]},
+                         what + ": reference " + std::to_string(i));
 }
 } // namespace spvloc::localize

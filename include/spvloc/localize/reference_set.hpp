@@ -101,20 +101,21 @@ struct PrepareTiming {
     return table;
 }
 
-/// Renders and encodes the reference panorama of every grid point (batches of the network's
-/// max_batch). `model_fp` is recorded as the model fingerprint (see model_fingerprint).
-template <nn::NetworkConfig Config>
+/// Renders and encodes the reference panorama of every point of `grid` (any ReferenceGrid
+/// policy; batches of the network's max_batch). `model_fp` is recorded as the model fingerprint
+/// (see model_fingerprint), `grid.spec()` as the grid.
+template <nn::NetworkConfig Config, ReferenceGrid Grid>
 [[nodiscard]] ReferenceSet prepare(const scene::Scene& scene, const render::SceneRenderer& renderer,
-                                   nn::SpvlocNetwork<Config>& network, const GridSpec& grid,
+                                   nn::SpvlocNetwork<Config>& network, const Grid& grid,
                                    std::string model_fp, const Progress& progress = {},
                                    PrepareTiming* timing = nullptr) {
     using clock = std::chrono::steady_clock;
-    const std::vector<GridPoint> points = make_grid(scene, grid);
+    const std::vector<GridPoint> points = grid.points(scene);
     ReferenceSet refs;
     refs.architecture = std::string(Config::name);
     refs.model_fingerprint = std::move(model_fp);
     refs.scene_fingerprint = scene_fingerprint(scene);
-    refs.grid = grid;
+    refs.grid = grid.spec();
     for (const auto& p : points) {
         refs.positions_m.push_back(p.position_m);
         refs.rooms.push_back(p.room);

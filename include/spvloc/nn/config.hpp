@@ -1,12 +1,15 @@
 // SPDX-License-Identifier: Apache-2.0
 /// @file Compile-time network configurations (docs/networks.md): query-backbone policies, head
-/// widths, and the presets paper, resnet18, mini and mini-deep.
+/// widths, the presets paper, resnet18, mini and mini-deep, and their one list (ShippedConfigs,
+/// dispatch).
 #pragma once
 
 #include <array>
 #include <concepts>
+#include <string>
 #include <string_view>
 
+#include <spvloc/core/error.hpp>
 #include <spvloc/nn/backbones/densenet.hpp>
 #include <spvloc/nn/backbones/efficientnet_v2_s.hpp>
 #include <spvloc/nn/backbones/resnet.hpp>
@@ -128,7 +131,49 @@ concept NetworkConfig = requires {
 &&QueryBackbone<typename C::query_backbone> && (C::query_size % 32 == 0) && (C::head.r_dim > 0) &&
     (C::head.corr_dim > 0);
 
-static_assert(NetworkConfig<PaperConfig> && NetworkConfig<ResNet18Config> &&
-              NetworkConfig<MiniConfig> && NetworkConfig<MiniDeepConfig>);
+/// A list of configurations (types only).
+template <NetworkConfig... C> struct ConfigList {};
+
+/// The shipped configurations, in one place: every name-to-type switch (dispatch) and every
+/// list of names (shipped_config_names) is made from it.
+using ShippedConfigs = ConfigList<PaperConfig, ResNet18Config, MiniConfig, MiniDeepConfig>;
+
+/// The shipped configurations' names, "paper, resnet18, mini, mini-deep".
+[[nodiscard]] inline std::string shipped_config_names() {
+    return []<class... C>(ConfigList<C...>) {
+        std::string out;
+        ((out += (out.empty() ? "" : ", ") + std::string(C::name)), ...);
+        return out;
+    }(ShippedConfigs{});
+}
+
+/// Whether `name` names a shipped configuration.
+[[nodiscard]] constexpr bool is_shipped_config(std::string_view name) {
+    return []<class... C>(ConfigList<C...>, std::string_view n) {
+        return ((n == C::name) || ...);
+    }(ShippedConfigs{}, name);
+}
+
+namespace detail {
+template <class Fn, class First, class... Rest>
+decltype(auto) dispatch_in(ConfigList<First, Rest...>, std::string_view name, Fn& fn,
+                           const std::string& what) {
+    if (name == First::name)
+        return fn.template operator()<First>();
+    if constexpr (sizeof...(Rest) > 0)
+        return dispatch_in(ConfigList<Rest...>{}, name, fn, what);
+    else
+        throw config_error(what + " '" + std::string(name) + "' is not one of " +
+                           shipped_config_names());
+}
+} // namespace detail
+
+/// Calls `fn.template operator()<Config>()` with the shipped configuration named `name` and
+/// returns its result (the same type for every configuration). Throws config_error "`what`
+/// 'name' is not one of paper, resnet18, mini, mini-deep" for another name.
+template <class Fn>
+decltype(auto) dispatch(std::string_view name, Fn&& fn, const std::string& what = "configuration") {
+    return detail::dispatch_in(ShippedConfigs{}, name, fn, what);
+}
 
 } // namespace spvloc::nn
