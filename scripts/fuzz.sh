@@ -2,7 +2,7 @@
 # Builds the libFuzzer targets (fuzz/, clang + ASan + UBSan) into build-fuzz/ and runs them.
 #   scripts/fuzz.sh TARGET SECONDS     one target (s3d zind safetensors reference_cache image csv)
 #   scripts/fuzz.sh all SECONDS        every target, SECONDS each, $(nproc) at a time
-# Each run first replays tests/data/regressions/TARGET/* (inputs that once crashed), then fuzzes
+# Each run first replays tests/fixtures/regressions/TARGET/* (inputs that once crashed), then fuzzes
 # from the committed seeds fuzz/corpus/TARGET plus the corpus grown by earlier runs
 # (build-fuzz/corpus/TARGET). A crash, leak, timeout (>10 s per input) or sanitizer report
 # fails the run; the input is saved to build-fuzz/artifacts/TARGET/.
@@ -42,8 +42,8 @@ run_one() {
   esac
   local common=(-timeout=10 -rss_limit_mb=2048 -malloc_limit_mb=1024 "${dict[@]}"
     -artifact_prefix="$build/artifacts/$t/")
-  if compgen -G "tests/data/regressions/$t/*" >/dev/null; then
-    if ! "$bin" "${common[@]}" tests/data/regressions/"$t"/* >"$log" 2>&1; then
+  if compgen -G "tests/fixtures/regressions/$t/*" >/dev/null; then
+    if ! "$bin" "${common[@]}" tests/fixtures/regressions/"$t"/* >"$log" 2>&1; then
       echo "fuzz $t: a regression input fails again (see $log)"
       return 1
     fi

@@ -4,7 +4,7 @@ find_package(doctest REQUIRED)
 add_library(spvloc_test_main OBJECT main.cpp)
 target_link_libraries(spvloc_test_main PUBLIC spvloc doctest::doctest spvloc_project_flags)
 
-set(SPVLOC_TEST_DATA_DIR ${CMAKE_CURRENT_SOURCE_DIR}/data)
+set(SPVLOC_TEST_DATA_DIR ${CMAKE_CURRENT_SOURCE_DIR}/fixtures)
 set(SPVLOC_TEST_OUTPUT_DIR ${PROJECT_BINARY_DIR}/test-output)
 file(MAKE_DIRECTORY ${SPVLOC_TEST_OUTPUT_DIR})
 

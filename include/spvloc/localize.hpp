@@ -16,4 +16,3 @@
 #include <spvloc/localize/reference_set.hpp>
 #include <spvloc/localize/result_json.hpp>
 #include <spvloc/localize/result_picture.hpp>
-#include <spvloc/localize/testset.hpp>

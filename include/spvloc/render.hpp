@@ -9,5 +9,4 @@
 #include <spvloc/render/raycaster.hpp>
 #include <spvloc/render/reference_panorama.hpp>
 #include <spvloc/render/scene_renderer.hpp>
-#include <spvloc/render/training_sample.hpp>
 #include <spvloc/render/viewport.hpp>

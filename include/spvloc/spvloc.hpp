@@ -3,6 +3,7 @@
 #pragma once
 
 #include <spvloc/core.hpp>
+#include <spvloc/data.hpp>
 #include <spvloc/geometry.hpp>
 #include <spvloc/io.hpp>
 #include <spvloc/localize.hpp>

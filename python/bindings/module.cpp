@@ -11,11 +11,11 @@
 
 #include <spvloc/core/error.hpp>
 #include <spvloc/core/parallel.hpp>
+#include <spvloc/data/training_sample.hpp>
 #include <spvloc/geometry/pinhole.hpp>
 #include <spvloc/geometry/query_rotation.hpp>
 #include <spvloc/localize/grid.hpp>
 #include <spvloc/localize/preprocess.hpp>
-#include <spvloc/render/training_sample.hpp>
 #include <spvloc/version.hpp>
 
 namespace py = pybind11;
@@ -116,17 +116,17 @@ PYBIND11_MODULE(spvloc_py, m) {
         "Network rotation target (half-angle log-quaternion of R_w2c) of a query's angles, as "
         "test sets give them (corrected roll axis).");
 
-    py::class_<render::TrainingHome>(m, "Home",
-                                     "A generated home (furnished; the photo renderer can hide "
-                                     "the furniture) with its renderers. Metres, world z up.")
+    py::class_<data::TrainingHome>(m, "Home",
+                                   "A generated home (furnished; the photo renderer can hide "
+                                   "the furniture) with its renderers. Metres, world z up.")
         .def(py::init<std::uint64_t, int>(), py::arg("seed"),
              py::arg("max_rooms") = scene::SynthOptions{}.max_rooms)
-        .def_property_readonly("seed", &render::TrainingHome::seed)
+        .def_property_readonly("seed", &data::TrainingHome::seed)
         .def_property_readonly("room_count",
-                               [](const render::TrainingHome& h) { return h.scene().rooms.size(); })
-        .def_property_readonly("usable_rooms", &render::TrainingHome::rooms)
+                               [](const data::TrainingHome& h) { return h.scene().rooms.size(); })
+        .def_property_readonly("usable_rooms", &data::TrainingHome::rooms)
         .def_property_readonly("bounds",
-                               [](const render::TrainingHome& h) {
+                               [](const data::TrainingHome& h) {
                                    const auto& b = h.bounds();
                                    return py::make_tuple(
                                        std::vector<double>{b.min_m.x(), b.min_m.y(), b.min_m.z()},
@@ -134,7 +134,7 @@ PYBIND11_MODULE(spvloc_py, m) {
                                })
         .def_property_readonly(
             "panoramas",
-            [](const render::TrainingHome& h) {
+            [](const data::TrainingHome& h) {
                 std::vector<std::vector<double>> out;
                 for (const auto& p : h.scene().panoramas)
                     out.push_back({p.position_m.x(), p.position_m.y(), p.position_m.z()});
@@ -142,13 +142,13 @@ PYBIND11_MODULE(spvloc_py, m) {
             })
         .def(
             "room_at",
-            [](const render::TrainingHome& h, double x, double y) {
+            [](const data::TrainingHome& h, double x, double y) {
                 return scene::room_at(h.scene(), x, y);
             },
             py::arg("x"), py::arg("y"), "Room index whose floor contains (x, y), or -1.")
         .def(
             "grid",
-            [](const render::TrainingHome& h, double step_m, double height_m) {
+            [](const data::TrainingHome& h, double step_m, double height_m) {
                 localize::GridOverrides o;
                 o.step_m = step_m;
                 o.height_m = height_m;
@@ -164,7 +164,7 @@ PYBIND11_MODULE(spvloc_py, m) {
             "step_m lattice over the home at absolute height height_m, on room floors.")
         .def(
             "render_panorama",
-            [](const render::TrainingHome& h, const std::vector<double>& position, int height,
+            [](const data::TrainingHome& h, const std::vector<double>& position, int height,
                int width, const std::string& kind, const std::string& extent) {
                 render::GBuffer g;
                 {
@@ -179,7 +179,7 @@ PYBIND11_MODULE(spvloc_py, m) {
             "Equirectangular semantic (uint8 ids), depth (float32 m) or normal panorama.")
         .def(
             "render_semantic_panorama",
-            [](const render::TrainingHome& h, const std::vector<double>& position, int height,
+            [](const data::TrainingHome& h, const std::vector<double>& position, int height,
                int width) {
                 render::GBuffer g;
                 {
@@ -192,7 +192,7 @@ PYBIND11_MODULE(spvloc_py, m) {
             "The network's reference input: semantic panorama of the position's own room.")
         .def(
             "render_perspective",
-            [](const render::TrainingHome& h, const std::vector<double>& position, double yaw_deg,
+            [](const data::TrainingHome& h, const std::vector<double>& position, double yaw_deg,
                double pitch_deg, double roll_deg, double fov_deg, int size, const std::string& kind,
                const std::string& extent) {
                 const auto pose = query_pose_deg(position, yaw_deg, pitch_deg, roll_deg);
@@ -210,7 +210,7 @@ PYBIND11_MODULE(spvloc_py, m) {
             "Square perspective semantic/depth/normal view with the reference's yaw/pitch/roll.")
         .def(
             "render_rgb",
-            [](const render::TrainingHome& h, const std::vector<double>& position, double yaw_deg,
+            [](const data::TrainingHome& h, const std::vector<double>& position, double yaw_deg,
                double pitch_deg, double roll_deg, double fov_deg, int size, bool furnished,
                std::uint64_t seed) {
                 const auto pose = query_pose_deg(position, yaw_deg, pitch_deg, roll_deg);
@@ -224,7 +224,7 @@ PYBIND11_MODULE(spvloc_py, m) {
             "Photo-like RGB perspective view, (size, size, 3) uint8.")
         .def(
             "render_rgb_panorama",
-            [](const render::TrainingHome& h, const std::vector<double>& position, int height,
+            [](const data::TrainingHome& h, const std::vector<double>& position, int height,
                int width, bool furnished, std::uint64_t seed) {
                 const Eigen::Vector3d p = vec3(position, "position");
                 return rgb_without_gil([&] {
@@ -236,7 +236,7 @@ PYBIND11_MODULE(spvloc_py, m) {
             "Photo-like RGB equirectangular panorama, (height, width, 3) uint8.")
         .def(
             "viewport",
-            [](const render::TrainingHome& h, const std::vector<double>& query_position,
+            [](const data::TrainingHome& h, const std::vector<double>& query_position,
                double yaw_deg, double pitch_deg, double roll_deg, double fov_deg, int size,
                const std::vector<double>& pano_position, int height, int width) {
                 const auto pose = query_pose_deg(query_position, yaw_deg, pitch_deg, roll_deg);
@@ -288,7 +288,7 @@ PYBIND11_MODULE(spvloc_py, m) {
            int home_max_rooms, double plain_finish_prob, double fill_light_prob,
            double fill_light_max, double sun_prob, double sun_max, double window_light_prob,
            double window_light_max) {
-            render::TrainingSampleOptions o;
+            data::TrainingSampleOptions o;
             o.home_max_rooms = home_max_rooms;
             o.plain_finish_prob = plain_finish_prob;
             o.fill_light_prob = fill_light_prob;
@@ -324,11 +324,11 @@ PYBIND11_MODULE(spvloc_py, m) {
                 throw config_error("make_batch: need at least one reference (near_samples=" +
                                    std::to_string(near_samples) +
                                    ", far_samples=" + std::to_string(far_samples) + ")");
-            render::TrainingBatch t;
+            data::TrainingBatch t;
             {
                 py::gil_scoped_release nogil;
                 set_thread_count(threads);
-                t = render::make_training_batch(home_seeds, seed, o);
+                t = data::make_training_batch(home_seeds, seed, o);
             }
             const auto b = py::ssize_t(t.batch), k = py::ssize_t(t.references);
             const auto s = py::ssize_t(t.query_size), ps = py::ssize_t(t.photo_size),

@@ -14,15 +14,15 @@
 #include <Eigen/Geometry>
 #include <doctest/doctest.h>
 
+#include <spvloc/data/test_set_generation.hpp>
 #include <spvloc/io/image.hpp>
 #include <spvloc/localize/evaluation.hpp>
-#include <spvloc/localize/testset.hpp>
 
 namespace {
 
 namespace fs = std::filesystem;
+using spvloc::data::TestSet;
 using spvloc::geometry::Pose;
-using spvloc::localize::TestSet;
 
 void write_file(const fs::path& path, const std::string& text) {
     fs::create_directories(path.parent_path());
@@ -42,7 +42,7 @@ fs::path make_test_set(const std::string& name, const std::string& rows,
                R"({"format": "spvloc-testset", "version": 1, "roll_axis": ")" + roll_axis +
                    R"(", "image_size": 8})");
     const auto queries =
-        spvloc::localize::parse_test_set_csv(spvloc::io::parse_csv(header + rows, "rows"), "rows");
+        spvloc::data::parse_test_set_csv(spvloc::io::parse_csv(header + rows, "rows"), "rows");
     for (std::size_t i = 0; i < queries.size(); ++i) {
         spvloc::io::Image img = spvloc::io::make_image(8, 8, 3);
         std::fill(img.pixels.begin(), img.pixels.end(), std::uint8_t(i));
@@ -74,7 +74,7 @@ struct FakeLocalizer {
     std::vector<Pose> localize(const spvloc::io::Image& image, double fov_rad) {
         fovs_rad.push_back(fov_rad);
         const std::size_t i = image.pixels.at(0);
-        const Pose gt = spvloc::localize::ground_truth_pose(set->queries.at(i), set->roll_axis);
+        const Pose gt = spvloc::data::ground_truth_pose(set->queries.at(i), set->roll_axis);
         const Eigen::Vector3d p = gt.position_m();
         switch (i) {
         case 0: // 5 cm off in x, exact rotation
@@ -111,7 +111,7 @@ const std::string hand_made_rows = "A/q0,full,90,30,0,0,0,0,1000,2000,1500,../sc
 TEST_SUITE("localize") {
     TEST_CASE("evaluation: hand-made estimates give the exact table") {
         const fs::path dir = make_test_set("hand_made", hand_made_rows);
-        const TestSet set = spvloc::localize::read_test_set(dir);
+        const TestSet set = spvloc::data::read_test_set(dir);
         REQUIRE(set.queries.size() == 5);
         CHECK(set.roll_axis == spvloc::geometry::RollAxis::corrected);
         CHECK(set.image_size == 8);
@@ -260,7 +260,7 @@ TEST_SUITE("localize") {
 
     TEST_CASE("evaluation: records keep the signals; confidences are scored for calibration") {
         const fs::path dir = make_test_set("confident", hand_made_rows);
-        const TestSet set = spvloc::localize::read_test_set(dir);
+        const TestSet set = spvloc::data::read_test_set(dir);
         ConfidentLocalizer fake;
         fake.set = &set;
         fake.references[(dir / "../sceneA").lexically_normal()] = {Eigen::Vector3d(1.5, 2.0, 1.5)};
@@ -335,7 +335,7 @@ TEST_SUITE("localize") {
                                  "A/q1,full,90,0,0,0,0,0,0,0,1400,../sceneC\n"
                                  "A/q2,full,90,0,0,0,0,0,4000,0,1400,../sceneC\n";
         const fs::path dir = make_test_set("chance", rows);
-        const TestSet set = spvloc::localize::read_test_set(dir);
+        const TestSet set = spvloc::data::read_test_set(dir);
         FakeLocalizer fake;
         fake.set = &set;
         // q0, q1 at the origin: 2 of the 4 references within 1 m; q2 at x = 4 m: 1 of 4.
@@ -354,7 +354,7 @@ TEST_SUITE("localize") {
         const fs::path dir = make_test_set("size", "A/q0,full,90,0,0,0,0,0,0,0,1400,../s\n");
         write_file(dir / "testset.json",
                    R"({"format": "spvloc-testset", "roll_axis": "paper", "image_size": 16})");
-        const TestSet set = spvloc::localize::read_test_set(dir);
+        const TestSet set = spvloc::data::read_test_set(dir);
         CHECK(set.roll_axis == spvloc::geometry::RollAxis::paper);
         FakeLocalizer fake;
         fake.set = &set;
@@ -365,7 +365,7 @@ TEST_SUITE("localize") {
     }
 
     TEST_CASE("test-set CSV: bad input names the file, line and column") {
-        using spvloc::localize::parse_test_set_csv;
+        using spvloc::data::parse_test_set_csv;
         const auto parse = [](const std::string& text) {
             return parse_test_set_csv(spvloc::io::parse_csv(text, "t.csv"), "t.csv");
         };
@@ -414,7 +414,7 @@ TEST_SUITE("localize") {
     }
 
     TEST_CASE("test-set CSV: round trip, quoting and CRLF") {
-        spvloc::localize::TestQuery q;
+        spvloc::data::TestQuery q;
         q.path = "scene, with comma/2D_rendering/7/perspective/full_67.5_5_0/0";
         q.furniture = "empty";
         q.fov_deg = 67.5;
@@ -425,14 +425,13 @@ TEST_SUITE("localize") {
         q.roll_range_deg = 5;
         q.position_mm = {1234.5678, -0.0001, 1400};
         q.scene = "../scene, with comma";
-        const std::vector<spvloc::localize::TestQuery> in{q};
-        std::string text = spvloc::localize::test_set_csv(in);
+        const std::vector<spvloc::data::TestQuery> in{q};
+        std::string text = spvloc::data::test_set_csv(in);
         CHECK(text.find("\"scene, with comma/") != std::string::npos);
         CHECK(text.find(",67.5,-180,4,-5,5,5,1234.568,0,1400,") != std::string::npos);
         for (std::size_t pos = 0; (pos = text.find('\n', pos)) != std::string::npos; pos += 2)
             text.replace(pos, 1, "\r\n");
-        const auto out =
-            spvloc::localize::parse_test_set_csv(spvloc::io::parse_csv(text, "t"), "t");
+        const auto out = spvloc::data::parse_test_set_csv(spvloc::io::parse_csv(text, "t"), "t");
         REQUIRE(out.size() == 1);
         CHECK(out[0].path == q.path);
         CHECK(out[0].scene == q.scene);
@@ -444,23 +443,23 @@ TEST_SUITE("localize") {
         const fs::path dir = fs::path(SPVLOC_TEST_OUTPUT_DIR) / "evaluation" / "missing";
         fs::remove_all(dir);
         fs::create_directories(dir);
-        CHECK_THROWS_WITH_AS((void)spvloc::localize::read_test_set(dir / "nope"),
+        CHECK_THROWS_WITH_AS((void)spvloc::data::read_test_set(dir / "nope"),
                              doctest::Contains("no such test-set folder"), spvloc::io_error);
-        CHECK_THROWS_WITH_AS((void)spvloc::localize::read_test_set(dir),
+        CHECK_THROWS_WITH_AS((void)spvloc::data::read_test_set(dir),
                              doctest::Contains("testset.csv: no such file"), spvloc::io_error);
         write_file(dir / "testset.csv", header);
-        CHECK_THROWS_WITH_AS((void)spvloc::localize::read_test_set(dir),
+        CHECK_THROWS_WITH_AS((void)spvloc::data::read_test_set(dir),
                              doctest::Contains("testset.json: no such file"), spvloc::io_error);
         write_file(dir / "testset.json",
                    R"({"format": "spvloc-testset", "roll_axis": "sideways"})");
-        CHECK_THROWS_WITH_AS((void)spvloc::localize::read_test_set(dir),
+        CHECK_THROWS_WITH_AS((void)spvloc::data::read_test_set(dir),
                              doctest::Contains("'roll_axis'"), spvloc::format_error);
         write_file(dir / "testset.json", "{not json");
-        CHECK_THROWS_WITH_AS((void)spvloc::localize::read_test_set(dir),
+        CHECK_THROWS_WITH_AS((void)spvloc::data::read_test_set(dir),
                              doctest::Contains("testset.json: not valid JSON"),
                              spvloc::format_error);
         write_file(dir / "testset.json", R"({"format": "spvloc-testset", "roll_axis": "paper"})");
-        const TestSet empty = spvloc::localize::read_test_set(dir);
+        const TestSet empty = spvloc::data::read_test_set(dir);
         CHECK(empty.queries.empty());
         FakeLocalizer fake;
         fake.set = &empty;

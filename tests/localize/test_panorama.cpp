@@ -9,6 +9,7 @@
 
 #include <doctest/doctest.h>
 
+#include <spvloc/data.hpp>
 #include <spvloc/geometry/perspective_crop.hpp>
 #include <spvloc/io/image.hpp>
 #include <spvloc/localize.hpp>
@@ -121,18 +122,18 @@ TEST_SUITE("localize") {
             io::write_image((pano / "rgb_rawlight.png").string(),
                             photos.panorama(p.position_m, 128, 64));
         }
-        localize::TestSetOptions o;
-        o.fov_deg = {localize::panorama_fov_deg};
+        data::TestSetOptions o;
+        o.fov_deg = {data::panorama_fov_deg};
         o.pitch_range_deg = o.roll_range_deg = 0;
         o.seed = 4;
         const std::vector<fs::path> scenes{dir / "home"};
-        const auto summary = localize::generate_test_set(scenes, dir / "set", o);
+        const auto summary = data::generate_test_set(scenes, dir / "set", o);
         CHECK(summary.queries == home.panoramas.size());
-        const localize::TestSet set = localize::read_test_set(dir / "set");
+        const data::TestSet set = data::read_test_set(dir / "set");
         REQUIRE(set.queries.size() == home.panoramas.size());
         const scene::Scene back = scene::read_scene(dir / "home");
         for (std::size_t i = 0; i < set.queries.size(); ++i) {
-            const localize::TestQuery& q = set.queries[i];
+            const data::TestQuery& q = set.queries[i];
             CHECK(q.fov_deg == 360.0);
             CHECK(q.pitch_deg == 0);
             CHECK(q.roll_deg == 0);
@@ -144,11 +145,11 @@ TEST_SUITE("localize") {
                   geometry::turn_equirect(source.view(), deg_to_rad(q.yaw_deg)).pixels);
         }
         o.pitch_range_deg = 10; // panorama queries are upright
-        CHECK_THROWS_WITH_AS((void)localize::generate_test_set(scenes, dir / "bad", o),
+        CHECK_THROWS_WITH_AS((void)data::generate_test_set(scenes, dir / "bad", o),
                              doctest::Contains("panorama queries (FoV 360) are upright"),
                              config_error);
         o.pitch_range_deg = 0;
         o.fov_deg = {90.0, 360.0};
-        CHECK_THROWS_AS((void)localize::generate_test_set(scenes, dir / "bad", o), config_error);
+        CHECK_THROWS_AS((void)data::generate_test_set(scenes, dir / "bad", o), config_error);
     }
 }

@@ -70,7 +70,7 @@ int run(const Args& args) {
         throw usage_error("--limit must be at least 0 (0: every query)");
 
     const std::string model = args.str("model");
-    loc::TestSet set = loc::read_test_set(args.str("testset"));
+    spvloc::data::TestSet set = spvloc::data::read_test_set(args.str("testset"));
     for (const char* out : {"json", "fit-confidence", "reliability"})
         if (args.has(out))
             spvloc::cli::refuse_overwriting(args.str(out), out,

@@ -12,7 +12,6 @@
 #include <spvloc/scene/s3d.hpp>
 
 #include "cli.hpp"
-#include "synth_hook.hpp"
 
 namespace {
 
@@ -152,25 +151,5 @@ const spvloc::cli::Registrar registrar{
       {"--window-light W", "rgb daylight from the windows into their rooms (default 0, at "
                            "most 10; 1 is the designed strength)"},
       {"--out F.png", "the image to write"}}}};
-
-/// `spvloc synth` post-step: RGB panoramas (512×1024, as Structured3D's) of every panorama
-/// position, furnished into full/rgb_rawlight.png and empty into empty/rgb_rawlight.png.
-const spvloc::cli::SynthStepRegistrar rgb_panoramas{
-    "rgb panoramas", [](const spvloc::scene::Scene& scene, const std::filesystem::path& folder) {
-        const spvloc::render::PhotoRenderer renderer(scene);
-        for (std::size_t i = 0; i < scene.panoramas.size(); ++i) {
-            const spvloc::scene::Panorama& pano = scene.panoramas[i];
-            const std::filesystem::path dir = spvloc::scene::panorama_dir(folder, pano);
-            spvloc::render::PhotoOptions options;
-            options.seed = std::uint64_t(i) * 7919u + 1;
-            for (const bool furnished : {true, false}) {
-                options.furnished = furnished;
-                const std::filesystem::path sub = dir / (furnished ? "full" : "empty");
-                std::filesystem::create_directories(sub);
-                spvloc::io::write_image((sub / "rgb_rawlight.png").string(),
-                                        renderer.panorama(pano.position_m, 1024, 512, options));
-            }
-        }
-    }};
 
 } // namespace

@@ -1,21 +1,19 @@
 // SPDX-License-Identifier: Apache-2.0
 /// @file `spvloc synth`: writes a procedural home as a Structured3D scene folder.
-#include <algorithm>
 #include <cstdio>
 #include <string>
 
-#include <spvloc/scene/s3d.hpp>
+#include <spvloc/data/generated_home.hpp>
 #include <spvloc/scene/synth.hpp>
 
 #include "cli.hpp"
-#include "synth_hook.hpp"
 
 namespace {
 
 const spvloc::cli::Registrar registrar{
     "synth",
     {"synth --seed N --out DIR [--furnished]",
-     "procedural home in Structured3D layout (+ RGB panoramas when a renderer is registered)",
+     "procedural home as a Structured3D scene folder with RGB panoramas",
      {"furnished", "help"},
      [](const spvloc::cli::Args& args) {
          args.allow_only({"seed", "out", "furnished", "help"});
@@ -32,14 +30,9 @@ const spvloc::cli::Registrar registrar{
                                             "whole home; remove it or name a new folder)");
          const spvloc::scene::Scene scene = spvloc::scene::generate_home(
              std::uint64_t(seed), {.furnished = args.flag("furnished")});
-         spvloc::scene::write_scene(scene, out);
-         auto steps = spvloc::cli::synth_steps();
-         std::sort(steps.begin(), steps.end(),
-                   [](const auto& a, const auto& b) { return a.first < b.first; });
-         for (const auto& [name, step] : steps) {
-             std::fprintf(stderr, "synth: %s\n", name.c_str());
-             step(scene, out);
-         }
+         spvloc::data::write_generated_home(scene, out, [](const std::string& step) {
+             std::fprintf(stderr, "synth: %s\n", step.c_str());
+         });
          std::printf("%s: %zu rooms, %zu panoramas, %zu objects\n", out.c_str(), scene.rooms.size(),
                      scene.panoramas.size(), scene.objects.size());
          return 0;

@@ -9,7 +9,7 @@
 #include <system_error>
 #include <vector>
 
-#include <spvloc/localize/testset.hpp>
+#include <spvloc/data/test_set_generation.hpp>
 
 #include "cli.hpp"
 
@@ -43,7 +43,7 @@ int run(const Args& args) {
                      "paper-roll", "size", "help"});
     if (args.positional().empty())
         throw usage_error("expected at least one SCENE folder");
-    spvloc::localize::TestSetOptions options;
+    spvloc::data::TestSetOptions options;
     options.fov_deg = parse_fovs(args.str("fov"));
     // Integers beyond int would wrap into valid-looking values; the library checks the ranges.
     const auto int_option = [&](const char* name, int fallback) {
@@ -60,11 +60,11 @@ int run(const Args& args) {
     options.image_size = int_option("size", options.image_size);
     const std::string furniture = args.str("furniture", "full");
     if (furniture == "full")
-        options.furniture = spvloc::localize::FurnitureLevel::full;
+        options.furniture = spvloc::data::FurnitureLevel::full;
     else if (furniture == "empty")
-        options.furniture = spvloc::localize::FurnitureLevel::empty;
+        options.furniture = spvloc::data::FurnitureLevel::empty;
     else if (furniture == "both")
-        options.furniture = spvloc::localize::FurnitureLevel::both;
+        options.furniture = spvloc::data::FurnitureLevel::both;
     else
         throw usage_error("--furniture must be full, empty or both, got '" + furniture + "'");
     if (args.flag("paper-roll"))
@@ -72,7 +72,7 @@ int run(const Args& args) {
     const std::string out = args.str("out");
 
     std::vector<std::filesystem::path> scenes(args.positional().begin(), args.positional().end());
-    const auto summary = spvloc::localize::generate_test_set(
+    const auto summary = spvloc::data::generate_test_set(
         scenes, out, options, [](const std::string& line) { std::printf("%s\n", line.c_str()); });
     std::printf("wrote %s/testset.csv: %zu queries from %zu poses at %zu panoramas "
                 "(%zu poses failed the filter %d times, %zu panoramas skipped)\n",

@@ -1,7 +1,8 @@
 // SPDX-License-Identifier: Apache-2.0
 /// @file Rng: the project's deterministic random numbers (procedural homes, training samples,
-/// test sets). std::mt19937_64's output sequence is fixed by the standard; the distributions
-/// are our own, so results agree across standard libraries.
+/// test sets), and hash01 / mix64, stateless ones (the photo renderer, training-sample knobs).
+/// std::mt19937_64's output sequence is fixed by the standard; the distributions are our own, so
+/// results agree across standard libraries.
 #pragma once
 
 #include <algorithm>
@@ -12,6 +13,20 @@
 #include <vector>
 
 namespace spvloc {
+
+/// splitmix64 finaliser: a well-mixed 64-bit hash.
+inline std::uint64_t mix64(std::uint64_t x) noexcept {
+    x += 0x9e3779b97f4a7c15ull;
+    x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ull;
+    x = (x ^ (x >> 27)) * 0x94d049bb133111ebull;
+    return x ^ (x >> 31);
+}
+
+/// Uniform float in [0, 1) from a hash of (a, b, c): a random number without a generator's
+/// state, the same for the same inputs (per-pixel noise, per-seed choices).
+inline float hash01(std::uint64_t a, std::uint64_t b, std::uint64_t c = 0) noexcept {
+    return float(mix64(a ^ mix64(b ^ mix64(c))) >> 40) * (1.0f / 16777216.0f);
+}
 
 /// Deterministic random numbers from a 64-bit seed.
 class Rng {

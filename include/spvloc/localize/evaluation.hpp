@@ -29,11 +29,11 @@
 
 #include <spvloc/core/error.hpp>
 #include <spvloc/core/units.hpp>
+#include <spvloc/data/test_set.hpp>
 #include <spvloc/geometry/metrics.hpp>
 #include <spvloc/geometry/pose.hpp>
 #include <spvloc/io/image.hpp>
 #include <spvloc/localize/confidence.hpp>
-#include <spvloc/localize/testset.hpp>
 
 namespace spvloc::localize {
 
@@ -118,7 +118,7 @@ struct EstimateRecord {
     EstimateSignals signals;
 };
 
-/// One query of a test set as evaluated: its folder (TestQuery::path) and its estimates, best
+/// One query of a test set as evaluated: its folder (data::TestQuery::path) and its estimates, best
 /// first, so that re-rankings and confidences can be studied and fitted offline.
 struct QueryRecord {
     std::string query;
@@ -230,7 +230,7 @@ score_estimates(std::span<const std::vector<geometry::Pose>> estimates,
 /// for an empty test set, a query image whose size differs from the test set's, or a scene
 /// without reference positions; io_error/format_error from reading images.
 template <EvaluationBackend Backend>
-[[nodiscard]] EvaluationReport evaluate_test_set(const TestSet& set, Backend& backend,
+[[nodiscard]] EvaluationReport evaluate_test_set(const data::TestSet& set, Backend& backend,
                                                  const EvaluationOptions& options = {}) {
     using clock = std::chrono::steady_clock;
     if (set.queries.empty())
@@ -267,10 +267,10 @@ template <EvaluationBackend Backend>
         scenes.push_back({scene.filename().string(), by_scene[scene].size(), references.size(),
                           reference_rooms.size()});
         for (std::size_t i : by_scene[scene]) {
-            const TestQuery& q = set.queries[i];
+            const data::TestQuery& q = set.queries[i];
             const std::filesystem::path image_path = set.image_path(i);
             const io::Image image = io::read_image_rgb(image_path.string());
-            const bool panorama = q.fov_deg == panorama_fov_deg; // any size, twice as wide
+            const bool panorama = q.fov_deg == data::panorama_fov_deg; // any size, twice as wide
             if (panorama ? image.width != 2 * image.height
                          : image.width != set.image_size || image.height != set.image_size)
                 throw config_error(
@@ -287,7 +287,7 @@ template <EvaluationBackend Backend>
                                    " signals for " + std::to_string(answer.poses.size()) +
                                    " estimates");
             estimates[i] = std::move(answer.poses);
-            truth[i] = ground_truth_pose(q, set.roll_axis);
+            truth[i] = data::ground_truth_pose(q, set.roll_axis);
             records[i] = {q.path, {}, answer.features, answer.confidence};
             for (std::size_t k = 0; k < estimates[i].size(); ++k)
                 records[i].estimates.push_back(

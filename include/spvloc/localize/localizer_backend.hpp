@@ -11,13 +11,13 @@
 #include <Eigen/Core>
 
 #include <spvloc/core/units.hpp>
+#include <spvloc/data/test_set.hpp>
 #include <spvloc/geometry/pinhole.hpp>
 #include <spvloc/io/image.hpp>
 #include <spvloc/localize/building_localizer.hpp>
 #include <spvloc/localize/evaluation.hpp>
 #include <spvloc/localize/options.hpp>
 #include <spvloc/localize/panorama.hpp>
-#include <spvloc/localize/testset.hpp>
 #include <spvloc/scene/scene.hpp>
 
 namespace spvloc::localize {
@@ -44,7 +44,7 @@ class LocalizerBackend {
     }
 
     RankedEstimates localize(const io::Image& image, double fov_rad) {
-        if (fov_rad >= deg_to_rad(panorama_fov_deg)) { // a panorama query
+        if (fov_rad >= deg_to_rad(data::panorama_fov_deg)) { // a panorama query
             const PanoramaResult p = localizer_.localize_panorama(image, panorama_);
             RankedEstimates answer;
             for (const PanoramaHypothesis& h : p.hypotheses) {

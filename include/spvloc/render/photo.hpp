@@ -20,6 +20,7 @@
 #include <Eigen/Geometry>
 
 #include <spvloc/core/parallel.hpp>
+#include <spvloc/core/rng.hpp>
 #include <spvloc/core/units.hpp>
 #include <spvloc/geometry/equirect.hpp>
 #include <spvloc/geometry/perspective_crop.hpp>
@@ -67,17 +68,6 @@ inline constexpr float max_window_light = 10.0f;
 
 namespace detail {
 
-/// splitmix64 finaliser: a well-mixed 64-bit hash.
-inline std::uint64_t mix64(std::uint64_t x) noexcept {
-    x += 0x9e3779b97f4a7c15ull;
-    x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ull;
-    x = (x ^ (x >> 27)) * 0x94d049bb133111ebull;
-    return x ^ (x >> 31);
-}
-/// Uniform float in [0, 1) from a hash of (a, b, c).
-inline float hash01(std::uint64_t a, std::uint64_t b, std::uint64_t c = 0) noexcept {
-    return float(mix64(a ^ mix64(b ^ mix64(c))) >> 40) * (1.0f / 16777216.0f);
-}
 /// Smooth 2-D value noise in [0, 1] on an integer lattice.
 inline float value_noise(float x, float y, std::uint64_t seed) noexcept {
     const float fx = std::floor(x), fy = std::floor(y);
@@ -448,12 +438,12 @@ class PhotoRenderer {
     Camera camera_response(const PhotoOptions& o) const {
         Camera cam{Eigen::Vector3f::Ones(), 0.5f * o.noise_sigma_max};
         if (o.camera_variation) {
-            const float ev = -0.8f + 1.6f * detail::hash01(o.seed, 1);
-            const float temp = -1.0f + 2.0f * detail::hash01(o.seed, 2); // warm..cool
-            const float tint = -1.0f + 2.0f * detail::hash01(o.seed, 3);
+            const float ev = -0.8f + 1.6f * hash01(o.seed, 1);
+            const float temp = -1.0f + 2.0f * hash01(o.seed, 2); // warm..cool
+            const float tint = -1.0f + 2.0f * hash01(o.seed, 3);
             cam.gain = std::exp2(ev) * Eigen::Vector3f(1.0f + 0.12f * temp, 1.0f + 0.04f * tint,
                                                        1.0f - 0.12f * temp);
-            cam.noise_sigma = o.noise_sigma_max * detail::hash01(o.seed, 4);
+            cam.noise_sigma = o.noise_sigma_max * hash01(o.seed, 4);
         }
         return cam;
     }
@@ -462,7 +452,7 @@ class PhotoRenderer {
                             const Camera& cam, std::uint64_t seed) {
         // Gaussian-ish noise: per channel the sum of two 10-bit uniforms from one 64-bit hash
         // (triangular distribution, σ-scaled).
-        const std::uint64_t bits = detail::mix64(seed ^ detail::mix64(i + 0x5bd1e995u));
+        const std::uint64_t bits = mix64(seed ^ mix64(i + 0x5bd1e995u));
         for (int ch = 0; ch < 3; ++ch) {
             const auto u10 = [&](int k) { return float((bits >> (10 * k)) & 1023u) / 1024.0f; };
             const float u = u10(2 * ch) + u10(2 * ch + 1) - 1.0f;
@@ -510,7 +500,7 @@ class PhotoRenderer {
             case Surface::furniture: {
                 const int f = furniture_[t - base_triangles_];
                 const Eigen::Vector3f c =
-                    palette[std::size_t(detail::hash01(std::uint64_t(f), 77) * 6) % 6];
+                    palette[std::size_t(hash01(std::uint64_t(f), 77) * 6) % 6];
                 tex_[t] = {detail::Pattern::plaster, c, c, 0.2f};
                 tex_seed_[t] = std::uint64_t(f) * 7919u;
                 break;
@@ -587,16 +577,16 @@ class PhotoRenderer {
     /// 70° of the outward direction of one of the room's windows (it shines in, as in a daylit
     /// photo), or from any side in a room without windows.
     Eigen::Vector3f sun_direction(std::uint64_t seed, std::size_t room) const {
-        const float u = detail::hash01(seed, 0x5a1);
+        const float u = hash01(seed, 0x5a1);
         float azimuth = 2.0f * float(pi) * u;
         if (const auto& windows = windows_[room]; !windows.empty()) {
-            const auto pick = std::min(windows.size() - 1, std::size_t(detail::hash01(seed, 0x5a3) *
-                                                                       float(windows.size())));
+            const auto pick = std::min(windows.size() - 1,
+                                       std::size_t(hash01(seed, 0x5a3) * float(windows.size())));
             const Eigen::Vector3f& inward = windows[pick].normal;
             azimuth =
                 std::atan2(-inward.y(), -inward.x()) + float(deg_to_rad(70.0)) * (2.0f * u - 1.0f);
         }
-        const float elevation = float(deg_to_rad(15.0 + 40.0 * detail::hash01(seed, 0x5a2)));
+        const float elevation = float(deg_to_rad(15.0 + 40.0 * hash01(seed, 0x5a2)));
         return {std::cos(elevation) * std::cos(azimuth), std::cos(elevation) * std::sin(azimuth),
                 std::sin(elevation)};
     }
@@ -686,7 +676,7 @@ class PhotoRenderer {
         Eigen::Vector3f light = Eigen::Vector3f::Zero();
         for (int k = 0; k < o.light_samples; ++k)
             light += incident_light(p_off, n, std::size_t(room), bvh, pixel,
-                                    k == 0 ? seed : detail::mix64(seed + std::uint64_t(k)), o);
+                                    k == 0 ? seed : mix64(seed + std::uint64_t(k)), o);
         light /= float(o.light_samples);
         if (o.sun > 0.0f) {
             const float cosine = n.dot(to_sun);
@@ -710,8 +700,8 @@ class PhotoRenderer {
                 std::abs(n.x()) < 0.9f ? Eigen::Vector3f::UnitX() : Eigen::Vector3f::UnitY();
             const Eigen::Vector3f tx = n.cross(a).normalized(), ty = n.cross(tx);
             for (int k = 0; k < o.ao_rays; ++k) {
-                const float u1 = detail::hash01(seed, pixel, 10 + std::uint64_t(k));
-                const float u2 = detail::hash01(seed, pixel, 20 + std::uint64_t(k));
+                const float u1 = hash01(seed, pixel, 10 + std::uint64_t(k));
+                const float u2 = hash01(seed, pixel, 20 + std::uint64_t(k));
                 const float rr = std::sqrt(u1), phi = 2.0f * float(pi) * u2;
                 const Eigen::Vector3f d = rr * std::cos(phi) * tx + rr * std::sin(phi) * ty +
                                           std::sqrt(std::max(0.0f, 1 - u1)) * n;
@@ -724,8 +714,7 @@ class PhotoRenderer {
         // One lamp and one window per pixel, picked at random and weighted by their count: two
         // shadow rays per pixel however many lights a room has.
         const auto pick = [&](std::size_t count, std::uint64_t salt) {
-            return std::min(count - 1,
-                            std::size_t(detail::hash01(seed, pixel, salt) * float(count)));
+            return std::min(count - 1, std::size_t(hash01(seed, pixel, salt) * float(count)));
         };
         if (!lamps_[room].empty()) {
             const auto& lamps = lamps_[room];
@@ -733,8 +722,8 @@ class PhotoRenderer {
             const PointLight& l = lamps[pick(lamps.size(), 30)];
             {
                 // Soft shadows: jitter the lamp over a 0.3 m square per pixel.
-                const float j1 = detail::hash01(seed, pixel, 31) - 0.5f;
-                const float j2 = detail::hash01(seed, pixel, 32) - 0.5f;
+                const float j1 = hash01(seed, pixel, 31) - 0.5f;
+                const float j2 = hash01(seed, pixel, 32) - 0.5f;
                 const Eigen::Vector3f lp = l.position + Eigen::Vector3f(0.3f * j1, 0.3f * j2, 0);
                 Eigen::Vector3f to = lp - p_off;
                 const float dist = to.norm();
@@ -749,8 +738,8 @@ class PhotoRenderer {
             const float weight = float(windows.size());
             const WindowLight& w = windows[pick(windows.size(), 40)];
             {
-                const float u1 = detail::hash01(seed, pixel, 41);
-                const float u2 = detail::hash01(seed, pixel, 42);
+                const float u1 = hash01(seed, pixel, 41);
+                const float u2 = hash01(seed, pixel, 42);
                 const Eigen::Vector3f lp = w.corner + u1 * w.edge_s + u2 * w.edge_t;
                 Eigen::Vector3f to = lp - p_off;
                 const float dist = to.norm();

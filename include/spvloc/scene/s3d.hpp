@@ -11,6 +11,7 @@
 #include <set>
 #include <sstream>
 #include <string>
+#include <string_view>
 #include <tuple>
 #include <utility>
 #include <vector>
@@ -605,6 +606,23 @@ struct SceneFiles {
             location / "appearance.json"};
 }
 
+/// The folder of a scene folder that holds one folder per panorama (its id).
+inline constexpr std::string_view renderings_folder = "2D_rendering";
+
+/// The panorama folder of `pano` in a scene folder: <folder>/2D_rendering/<id>/panorama.
+[[nodiscard]] inline std::filesystem::path panorama_dir(const std::filesystem::path& folder,
+                                                        const Panorama& pano) {
+    return folder / renderings_folder / pano.id / "panorama";
+}
+
+/// Its RGB panorama: <panorama_dir>/full|empty/rgb_rawlight.<ext> (furnished or empty).
+[[nodiscard]] inline std::filesystem::path panorama_rgb_path(const std::filesystem::path& folder,
+                                                             const Panorama& pano, bool furnished,
+                                                             std::string_view ext = "png") {
+    return panorama_dir(folder, pano) / (furnished ? "full" : "empty") /
+           ("rgb_rawlight." + std::string(ext));
+}
+
 /// Reads a scene: a Structured3D folder (annotation_3d.json, optional bbox_3d.json,
 /// appearance.json and 2D_rendering/<id>/panorama/{camera_xyz.txt, full|empty/rgb_rawlight.*})
 /// or an annotation_3d.json file directly. Panoramas are sorted by id (numerically when all
@@ -627,23 +645,22 @@ struct SceneFiles {
     if (fs::exists(files.appearance, ec))
         scene.appearance =
             parse_appearance(s3d_detail::parse_file(files.appearance), files.appearance.string());
-    const fs::path renders = location / "2D_rendering";
+    const fs::path renders = location / renderings_folder;
     if (fs::is_directory(renders, ec)) {
         for (const auto& entry : fs::directory_iterator(renders)) {
-            const fs::path pano_dir = entry.path() / "panorama";
-            const fs::path xyz = pano_dir / "camera_xyz.txt";
+            Panorama pano;
+            pano.id = entry.path().filename().string();
+            const fs::path xyz = panorama_dir(location, pano) / "camera_xyz.txt";
             if (!fs::exists(xyz, ec))
                 continue;
             std::ifstream in(xyz);
             double v[3];
             if (!(in >> v[0] >> v[1] >> v[2]) || !std::isfinite(v[0] + v[1] + v[2]))
                 throw format_error(xyz.string() + ": expected three numbers x y z (mm)");
-            Panorama pano;
-            pano.id = entry.path().filename().string();
             pano.position_m = Eigen::Vector3d(v[0], v[1], v[2]) * 1e-3;
             for (const char* ext : {"png", "jpg"}) {
-                const fs::path full = pano_dir / "full" / (std::string("rgb_rawlight.") + ext);
-                const fs::path empty = pano_dir / "empty" / (std::string("rgb_rawlight.") + ext);
+                const fs::path full = panorama_rgb_path(location, pano, true, ext);
+                const fs::path empty = panorama_rgb_path(location, pano, false, ext);
                 if (pano.rgb_path_full.empty() && fs::exists(full, ec))
                     pano.rgb_path_full = full.string();
                 if (pano.rgb_path_empty.empty() && fs::exists(empty, ec))
@@ -665,15 +682,9 @@ struct SceneFiles {
     return scene;
 }
 
-/// The panorama folder of `pano` in a scene folder: <folder>/2D_rendering/<id>/panorama.
-[[nodiscard]] inline std::filesystem::path panorama_dir(const std::filesystem::path& folder,
-                                                        const Panorama& pano) {
-    return folder / "2D_rendering" / pano.id / "panorama";
-}
-
 /// Writes a scene folder in Structured3D layout: annotation_3d.json, bbox_3d.json (when there
 /// is furniture), appearance.json (when present) and each panorama's camera_xyz.txt (mm).
-/// RGB panoramas are not written here (see the render module).
+/// RGB panoramas are not written here (data::write_generated_home renders them).
 inline void write_scene(const Scene& scene, const std::filesystem::path& folder) {
     namespace fs = std::filesystem;
     std::error_code ec;

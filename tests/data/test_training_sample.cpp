@@ -7,14 +7,14 @@
 
 #include <doctest/doctest.h>
 
-#include <spvloc/render/training_sample.hpp>
+#include <spvloc/data/training_sample.hpp>
 
 using namespace spvloc;
 
 namespace {
 /// Sample options with small images (32×64 panoramas), so that a sample renders quickly.
-render::TrainingSampleOptions small_options(int query_size) {
-    render::TrainingSampleOptions o;
+data::TrainingSampleOptions small_options(int query_size) {
+    data::TrainingSampleOptions o;
     o.query_size = query_size;
     o.pano_height = 32;
     o.pano_width = 64;
@@ -22,31 +22,37 @@ render::TrainingSampleOptions small_options(int query_size) {
 }
 } // namespace
 
-TEST_SUITE("render") {
-    TEST_CASE("class fractions and the reference batch filter") {
+TEST_SUITE("data") {
+    TEST_CASE("class fractions, the training filter and the test-set filter") {
         std::vector<std::uint8_t> sem(1000, 3); // all wall
-        CHECK(render::class_fractions(sem)[3] == doctest::Approx(1.0));
-        CHECK_FALSE(render::passes_sample_filter(sem)); // one class only
+        CHECK(data::class_fractions(sem)[3] == doctest::Approx(1.0));
+        CHECK_FALSE(data::passes_view_filter(sem, data::training_view_filter)); // one class only
         for (int i = 0; i < 300; ++i)
             sem[std::size_t(i)] = 1;
         for (int i = 300; i < 400; ++i)
             sem[std::size_t(i)] = 2;
-        CHECK(render::passes_sample_filter(sem)); // floor, ceiling, wall
+        CHECK(data::passes_view_filter(sem, data::training_view_filter)); // floor, ceiling, wall
         for (int i = 0; i < 50; ++i)
             sem[std::size_t(i)] = 0;
-        CHECK_FALSE(render::passes_sample_filter(sem)); // void = 5 % is not < 5 %
+        CHECK_FALSE(
+            data::passes_view_filter(sem, data::training_view_filter)); // void = 5 % is not < 5 %
         sem.assign(1000, 4);
         for (int i = 0; i < 150; ++i)
             sem[std::size_t(i)] = std::uint8_t(1 + i % 3);
-        CHECK_FALSE(render::passes_sample_filter(sem)); // door 85 %
+        CHECK_FALSE(data::passes_view_filter(sem, data::training_view_filter)); // door 85 %
+        CHECK(data::passes_view_filter(sem, data::test_view_filter)); // no door limit there
+        for (int i = 150; i < 1000; ++i)
+            sem[std::size_t(i)] = 5;
+        CHECK_FALSE(data::passes_view_filter(sem, data::training_view_filter)); // window 85 %
+        CHECK(data::passes_view_filter(sem, data::test_view_filter));
     }
 
     TEST_CASE("training samples: ranges, references, viewport invariants, determinism") {
-        const render::TrainingHome home(5);
-        render::TrainingSampleOptions o = small_options(48);
+        const data::TrainingHome home(5);
+        data::TrainingSampleOptions o = small_options(48);
         Rng rng_a(17), rng_b(17);
-        const render::TrainingSample a = render::make_training_sample(home, rng_a, o);
-        const render::TrainingSample b = render::make_training_sample(home, rng_b, o);
+        const data::TrainingSample a = data::make_training_sample(home, rng_a, o);
+        const data::TrainingSample b = data::make_training_sample(home, rng_b, o);
         CHECK(a.rgb.pixels == b.rgb.pixels);
         CHECK(a.semantic == b.semantic);
 
@@ -88,15 +94,15 @@ TEST_SUITE("render") {
 
     TEST_CASE("training batches do not depend on the thread count") {
         const std::vector<std::uint64_t> seeds{3, 4, 3};
-        render::TrainingSampleOptions o;
+        data::TrainingSampleOptions o;
         o.query_size = 32;
         o.pano_height = 16;
         o.pano_width = 32;
         const int threads = thread_count();
         set_thread_count(1);
-        const render::TrainingBatch one = render::make_training_batch(seeds, 9, o);
+        const data::TrainingBatch one = data::make_training_batch(seeds, 9, o);
         set_thread_count(2);
-        const render::TrainingBatch two = render::make_training_batch(seeds, 9, o);
+        const data::TrainingBatch two = data::make_training_batch(seeds, 9, o);
         set_thread_count(threads);
         CHECK(one.query_rgb == two.query_rgb);
         CHECK(one.viewport_mask == two.viewport_mask);
@@ -108,12 +114,12 @@ TEST_SUITE("render") {
     }
 
     TEST_CASE("training samples: supersampled photo, FoV focus, wider homes") {
-        const render::TrainingHome home(5);
-        render::TrainingSampleOptions o = small_options(32);
+        const data::TrainingHome home(5);
+        data::TrainingSampleOptions o = small_options(32);
         Rng rng_a(3), rng_b(3);
-        const render::TrainingSample plain = render::make_training_sample(home, rng_a, o);
+        const data::TrainingSample plain = data::make_training_sample(home, rng_a, o);
         o.photo_size = 80;
-        const render::TrainingSample big = render::make_training_sample(home, rng_b, o);
+        const data::TrainingSample big = data::make_training_sample(home, rng_b, o);
         CHECK(plain.rgb.width == 32);
         CHECK(big.rgb.width == 80);
         CHECK(big.rgb.height == 80);
@@ -127,23 +133,23 @@ TEST_SUITE("render") {
         o.fov_focus_max_deg = 95;
         Rng rng(9);
         for (int i = 0; i < 8; ++i) {
-            const double fov = rad_to_deg(render::make_training_sample(home, rng, o).fov_rad);
+            const double fov = rad_to_deg(data::make_training_sample(home, rng, o).fov_rad);
             CHECK(fov >= 85.0 - 1e-9);
             CHECK(fov <= 95.0 + 1e-9);
         }
         o.fov_focus_prob = 2.0;
-        CHECK_THROWS_AS((void)render::make_training_sample(home, rng, o), config_error);
+        CHECK_THROWS_AS((void)data::make_training_sample(home, rng, o), config_error);
         o.fov_focus_prob = 0.5;
         o.fov_focus_min_deg = 100;
-        CHECK_THROWS_AS((void)render::make_training_sample(home, rng, o), config_error);
+        CHECK_THROWS_AS((void)data::make_training_sample(home, rng, o), config_error);
         o = {};
         o.photo_size = -2;
-        CHECK_THROWS_AS((void)render::make_training_sample(home, rng, o), config_error);
+        CHECK_THROWS_AS((void)data::make_training_sample(home, rng, o), config_error);
 
         int small = 0, wide = 0;
         for (std::uint64_t s = 40; s < 50; ++s) {
-            small += int(render::TrainingHome(s).scene().rooms.size());
-            wide += int(render::TrainingHome(s, 20).scene().rooms.size());
+            small += int(data::TrainingHome(s).scene().rooms.size());
+            wide += int(data::TrainingHome(s, 20).scene().rooms.size());
         }
         CHECK(wide > small + 20);
     }
@@ -151,24 +157,24 @@ TEST_SUITE("render") {
     TEST_CASE("fill light, sunlight and window light change the photos only, for their share") {
         struct Lever {
             const char* name;
-            double render::TrainingSampleOptions::*prob;
-            float render::TrainingSampleOptions::*max;
+            double data::TrainingSampleOptions::*prob;
+            float data::TrainingSampleOptions::*max;
             float max_limit;
             int min_brighter; ///< of 8 photos (every fill shows; the sun only through a window)
         };
         for (const Lever& lever :
-             {Lever{"fill_light", &render::TrainingSampleOptions::fill_light_prob,
-                    &render::TrainingSampleOptions::fill_light_max, 10, 7},
-              Lever{"sun", &render::TrainingSampleOptions::sun_prob,
-                    &render::TrainingSampleOptions::sun_max, 20, 1},
-              Lever{"window_light", &render::TrainingSampleOptions::window_light_prob,
-                    &render::TrainingSampleOptions::window_light_max, 10, 4}}) {
+             {Lever{"fill_light", &data::TrainingSampleOptions::fill_light_prob,
+                    &data::TrainingSampleOptions::fill_light_max, 10, 7},
+              Lever{"sun", &data::TrainingSampleOptions::sun_prob,
+                    &data::TrainingSampleOptions::sun_max, 20, 1},
+              Lever{"window_light", &data::TrainingSampleOptions::window_light_prob,
+                    &data::TrainingSampleOptions::window_light_max, 10, 4}}) {
             CAPTURE(lever.name);
-            render::TrainingSampleOptions o = small_options(16);
+            data::TrainingSampleOptions o = small_options(16);
             const std::vector<std::uint64_t> seeds{3, 3, 8, 8, 11, 11, 12, 12};
-            const render::TrainingBatch plain = render::make_training_batch(seeds, 1, o);
+            const data::TrainingBatch plain = data::make_training_batch(seeds, 1, o);
             o.*lever.prob = 1.0;
-            const render::TrainingBatch lit = render::make_training_batch(seeds, 1, o);
+            const data::TrainingBatch lit = data::make_training_batch(seeds, 1, o);
             CHECK(lit.query_position_m == plain.query_position_m);
             CHECK(lit.query_semantic == plain.query_semantic);
             CHECK(lit.pano_semantic == plain.pano_semantic);
@@ -186,7 +192,7 @@ TEST_SUITE("render") {
             CHECK(darker == 0); // extra light never darkens a photo
             CHECK(brighter >= lever.min_brighter);
             o.*lever.prob = 0.5;
-            const render::TrainingBatch half = render::make_training_batch(seeds, 1, o);
+            const data::TrainingBatch half = data::make_training_batch(seeds, 1, o);
             int unchanged = 0;
             for (std::size_t i = 0; i < seeds.size(); ++i)
                 unchanged +=
@@ -199,12 +205,12 @@ TEST_SUITE("render") {
                                           std::to_string(int(lever.max_limit)) + "]";
             for (double bad : {-0.1, 1.5, std::nan("")}) {
                 o.*lever.prob = bad;
-                CHECK_THROWS_WITH_AS((void)render::make_training_batch(seeds, 1, o),
+                CHECK_THROWS_WITH_AS((void)data::make_training_batch(seeds, 1, o),
                                      doctest::Contains(prob_error.c_str()), config_error);
             }
             o.*lever.prob = 0.5;
             o.*lever.max = lever.max_limit + 1;
-            CHECK_THROWS_WITH_AS((void)render::make_training_batch(seeds, 1, o),
+            CHECK_THROWS_WITH_AS((void)data::make_training_batch(seeds, 1, o),
                                  doctest::Contains(max_error.c_str()), config_error);
         }
     }
@@ -212,22 +218,22 @@ TEST_SUITE("render") {
     TEST_CASE("the plain finish is decided per home seed with the requested share") {
         int plain = 0;
         for (std::uint64_t s = 0; s < 2000; ++s) {
-            const bool p = render::TrainingHome::plain_finish_of(s, 0.3);
-            CHECK(p == render::TrainingHome::plain_finish_of(s, 0.3)); // a fixed draw per seed
+            const bool p = data::TrainingHome::plain_finish_of(s, 0.3);
+            CHECK(p == data::TrainingHome::plain_finish_of(s, 0.3)); // a fixed draw per seed
             plain += p;
-            CHECK_FALSE(render::TrainingHome::plain_finish_of(s, 0.0));
-            CHECK(render::TrainingHome::plain_finish_of(s, 1.0));
+            CHECK_FALSE(data::TrainingHome::plain_finish_of(s, 0.0));
+            CHECK(data::TrainingHome::plain_finish_of(s, 1.0));
         }
         CHECK(plain > 520); // 600 expected, sd 20
         CHECK(plain < 680);
-        CHECK(render::TrainingHome(5, 10, true).scene().appearance.door.kind == "paint");
-        CHECK(render::TrainingHome(5, 10, false).scene().appearance.door.kind == "wood");
+        CHECK(data::TrainingHome(5, 10, true).scene().appearance.door.kind == "paint");
+        CHECK(data::TrainingHome(5, 10, false).scene().appearance.door.kind == "wood");
 
-        render::TrainingSampleOptions o = small_options(16);
+        data::TrainingSampleOptions o = small_options(16);
         const std::vector<std::uint64_t> seeds{3};
         for (double bad : {-0.1, 1.5, std::nan("")}) {
             o.plain_finish_prob = bad;
-            CHECK_THROWS_WITH_AS((void)render::make_training_batch(seeds, 1, o),
+            CHECK_THROWS_WITH_AS((void)data::make_training_batch(seeds, 1, o),
                                  doctest::Contains("plain_finish_prob must lie in [0, 1]"),
                                  config_error);
         }

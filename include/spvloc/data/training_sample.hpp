@@ -22,7 +22,9 @@
 
 #include <spvloc/core/error.hpp>
 #include <spvloc/core/parallel.hpp>
+#include <spvloc/core/rng.hpp>
 #include <spvloc/core/units.hpp>
+#include <spvloc/data/view_rules.hpp>
 #include <spvloc/geometry/pinhole.hpp>
 #include <spvloc/geometry/pose.hpp>
 #include <spvloc/geometry/query_rotation.hpp>
@@ -32,7 +34,7 @@
 #include <spvloc/scene/scene.hpp>
 #include <spvloc/scene/synth.hpp>
 
-namespace spvloc::render {
+namespace spvloc::data {
 
 /// Settings of the sample synthesis; defaults are the reference's training settings with the
 /// mini model's query size.
@@ -66,23 +68,23 @@ struct TrainingSampleOptions {
     int placement_attempts = 100; ///< tries per reference position before the fallback
     bool filter = true;           ///< the reference's batch filter (FILTER_PANO_SAMPLES)
     int filter_attempts = 10;     ///< query re-draws before the last one is kept anyway
-    PhotoOptions photo;           ///< photo quality knobs; seed and furnished are set per sample
+    render::PhotoOptions photo;   ///< photo quality knobs; seed and furnished are set per sample
     int home_max_rooms = scene::SynthOptions{}.max_rooms; ///< generator's room count upper bound
     /// Probability that a training home is redrawn in the plain finish of real apartments
     /// (scene::apply_plain_finish; decided per home seed); 0 keeps the generator's palette.
     double plain_finish_prob = 0;
-    /// Probability that a query photo gets extra bounce light (PhotoOptions::fill_light, drawn
-    /// uniformly from [0, fill_light_max]): real interiors are lit more evenly than the photo
+    /// Probability that a query photo gets extra bounce light (render::PhotoOptions::fill_light,
+    /// drawn uniformly from [0, fill_light_max]): real interiors are lit more evenly than the photo
     /// renderer's lamps and windows light them. Decided from the photo's seed, so the poses
     /// and panoramas of a sample do not depend on it.
     double fill_light_prob = 0;
     float fill_light_max = 1.0f;
-    /// Probability that a query photo has sunlight through its windows (PhotoOptions::sun, drawn
-    /// uniformly from [0, sun_max], its direction from the photo's seed): real daylit rooms have
-    /// bright patches on floors and walls, which the network must not take for windows.
+    /// Probability that a query photo has sunlight through its windows (render::PhotoOptions::sun,
+    /// drawn uniformly from [0, sun_max], its direction from the photo's seed): real daylit rooms
+    /// have bright patches on floors and walls, which the network must not take for windows.
     double sun_prob = 0;
     float sun_max = 6.0f;
-    /// Probability that a query photo has daylight from its room's windows (PhotoOptions::
+    /// Probability that a query photo has daylight from its room's windows (render::PhotoOptions::
     /// window_light, drawn uniformly from [0, window_light_max]).
     double window_light_prob = 0;
     float window_light_max = 2.0f;
@@ -94,7 +96,7 @@ struct TrainingReference {
     int room = -1;                      ///< room index of the panorama
     bool near = true;                   ///< near samples enter the pose loss, far ones do not
     std::vector<std::uint8_t> semantic; ///< pano_height × pano_width class ids, own room only
-    Viewport viewport;                  ///< mask (0/1) and seam-aware box of the query's view
+    render::Viewport viewport;          ///< mask (0/1) and seam-aware box of the query's view
     Eigen::Vector3d delta_t_m = Eigen::Vector3d::Zero(); ///< query − panorama, world axes
 };
 
@@ -125,8 +127,9 @@ class TrainingHome {
                           bool plain_finish = false)
         : seed_(seed),
           scene_(std::make_unique<scene::Scene>(home_of(seed, max_rooms, plain_finish))),
-          semantic_(std::make_unique<SceneRenderer>(*scene_)),
-          photo_(std::make_unique<PhotoRenderer>(*scene_)), bounds_(scene::scene_bounds(*scene_)) {
+          semantic_(std::make_unique<render::SceneRenderer>(*scene_)),
+          photo_(std::make_unique<render::PhotoRenderer>(*scene_)),
+          bounds_(scene::scene_bounds(*scene_)) {
         for (int r = 0; r < int(scene_->rooms.size()); ++r)
             if (scene::room_floor_area_m2(*scene_, r) > 0.5)
                 rooms_.push_back(r);
@@ -136,8 +139,8 @@ class TrainingHome {
 
     [[nodiscard]] std::uint64_t seed() const noexcept { return seed_; }
     [[nodiscard]] const scene::Scene& scene() const noexcept { return *scene_; }
-    [[nodiscard]] const SceneRenderer& renderer() const noexcept { return *semantic_; }
-    [[nodiscard]] const PhotoRenderer& photo() const noexcept { return *photo_; }
+    [[nodiscard]] const render::SceneRenderer& renderer() const noexcept { return *semantic_; }
+    [[nodiscard]] const render::PhotoRenderer& photo() const noexcept { return *photo_; }
     [[nodiscard]] const scene::Bounds& bounds() const noexcept { return bounds_; }
     /// Rooms with a usable floor (index into scene().rooms).
     [[nodiscard]] const std::vector<int>& rooms() const noexcept { return rooms_; }
@@ -158,56 +161,11 @@ class TrainingHome {
 
     std::uint64_t seed_;
     std::unique_ptr<scene::Scene> scene_;
-    std::unique_ptr<SceneRenderer> semantic_;
-    std::unique_ptr<PhotoRenderer> photo_;
+    std::unique_ptr<render::SceneRenderer> semantic_;
+    std::unique_ptr<render::PhotoRenderer> photo_;
     scene::Bounds bounds_;
     std::vector<int> rooms_;
 };
-
-/// Fractions of each class 0..5 among the pixels of a semantic image.
-[[nodiscard]] inline std::array<double, scene::semantic_class_count>
-class_fractions(std::span<const std::uint8_t> semantic) {
-    std::array<double, scene::semantic_class_count> f{};
-    for (std::uint8_t c : semantic)
-        f[std::min<std::size_t>(c, f.size() - 1)] += 1.0;
-    for (double& v : f)
-        v /= double(std::max<std::size_t>(semantic.size(), 1));
-    return f;
-}
-
-/// The reference's batch filter on the query semantics: void < 5 %, at least 3 of the classes
-/// 1..5 above 0.2 %, door < 70 % and window < 70 %.
-[[nodiscard]] inline bool passes_sample_filter(std::span<const std::uint8_t> semantic) {
-    const auto f = class_fractions(semantic);
-    int present = 0;
-    for (std::size_t c = 1; c < f.size(); ++c)
-        present += f[c] > 0.002 ? 1 : 0;
-    return f[0] < 0.05 && present >= 3 && f[4] < 0.7 && f[5] < 0.7;
-}
-
-/// The reference's valid-yaw rule: from a 32×16 depth panorama of the room at `position_m`,
-/// take row 7 (≈5.6° above the horizon), nearest-resample to 360 columns, clip to [0.1, 10] m,
-/// and draw a yaw uniformly among the columns farther than the mean; column j is yaw j − 180°.
-[[nodiscard]] inline double valid_yaw_deg(const SceneRenderer& renderer,
-                                          const Eigen::Vector3d& position_m, Rng& rng) {
-    constexpr int w = 32, h = 16, row = 7, columns = 360;
-    const GBuffer g = renderer.panorama(position_m, w, h, Extent::room, {false, true, false});
-    std::array<double, columns> d{};
-    double mean = 0.0;
-    for (int j = 0; j < columns; ++j) {
-        const int c = j * w / columns; // cv2 INTER_NEAREST: floor(j · w / 360)
-        const double v = g.depth_m[std::size_t(row) * w + std::size_t(c)];
-        d[std::size_t(j)] = std::clamp(v, 0.1, 10.0); // no hit (0) counts as near, as np.clip
-        mean += d[std::size_t(j)] / columns;
-    }
-    std::vector<int> valid;
-    for (int j = 0; j < columns; ++j)
-        if (d[std::size_t(j)] > mean)
-            valid.push_back(j);
-    if (valid.empty())
-        return double(rng.integer(-180, 179));
-    return double(rng.pick(valid) - 180);
-}
 
 namespace detail {
 
@@ -283,7 +241,7 @@ inline bool inside_height(const TrainingHome& home, double z) {
                            std::to_string(o.fov_focus_max_deg) + "] deg in (0, 180)");
     TrainingSample s;
     s.home_seed = home.seed();
-    const SceneRenderer& renderer = home.renderer();
+    const render::SceneRenderer& renderer = home.renderer();
     const int attempts = o.filter ? std::max(1, o.filter_attempts) : 1;
     for (int attempt = 0; attempt < attempts; ++attempt) {
         // Capture position: a random usable room, a random point away from its walls.
@@ -295,7 +253,7 @@ inline bool inside_height(const TrainingHome& home, double z) {
         const double z = std::clamp(rng.uniform(o.capture_min_m, o.capture_max_m),
                                     home.bounds().min_m.z() + 0.05, home.bounds().max_m.z() - 0.05);
         const Eigen::Vector3d position(xy.x(), xy.y(), z);
-        const double yaw_deg = o.valid_yaw ? valid_yaw_deg(renderer, position, rng)
+        const double yaw_deg = o.valid_yaw ? double(rng.pick(facing_yaws_deg(renderer, position)))
                                            : double(randint_symmetric(rng, 180));
         s.ypr = {deg_to_rad(yaw_deg), deg_to_rad(double(randint_symmetric(rng, o.pitch_range_deg))),
                  deg_to_rad(double(randint_symmetric(rng, o.roll_range_deg)))};
@@ -306,10 +264,11 @@ inline bool inside_height(const TrainingHome& home, double z) {
         s.room = room;
         const auto camera =
             geometry::PinholeCamera::from_fov(s.fov_rad, o.query_size, o.query_size);
-        GBuffer g = renderer.perspective(s.pose, camera, Extent::room, {true, false, true});
+        render::GBuffer g =
+            renderer.perspective(s.pose, camera, render::Extent::room, {true, false, true});
         s.semantic = std::move(g.semantic);
         s.normal = camera_normals(g.normal, s.pose);
-        s.passed_filter = passes_sample_filter(s.semantic);
+        s.passed_filter = passes_view_filter(s.semantic, training_view_filter);
         if (s.passed_filter)
             break;
     }
@@ -319,15 +278,15 @@ inline bool inside_height(const TrainingHome& home, double z) {
     s.log_q = geometry::network_rotation_target(s.pose);
     s.furnished = rng.chance(o.furnished_prob);
     const auto camera = geometry::PinholeCamera::from_fov(s.fov_rad, o.query_size, o.query_size);
-    PhotoOptions photo = o.photo;
+    render::PhotoOptions photo = o.photo;
     photo.seed = std::uint64_t(rng.unit() * 0x1.0p53);
     photo.furnished = s.furnished;
-    if (detail::hash01(photo.seed, 0xf111) < o.fill_light_prob)
-        photo.fill_light = o.fill_light_max * detail::hash01(photo.seed, 0xf112);
-    if (detail::hash01(photo.seed, 0xf113) < o.sun_prob)
-        photo.sun = o.sun_max * detail::hash01(photo.seed, 0xf114);
-    if (detail::hash01(photo.seed, 0xf115) < o.window_light_prob)
-        photo.window_light = o.window_light_max * detail::hash01(photo.seed, 0xf116);
+    if (hash01(photo.seed, 0xf111) < o.fill_light_prob)
+        photo.fill_light = o.fill_light_max * hash01(photo.seed, 0xf112);
+    if (hash01(photo.seed, 0xf113) < o.sun_prob)
+        photo.sun = o.sun_max * hash01(photo.seed, 0xf114);
+    if (hash01(photo.seed, 0xf115) < o.window_light_prob)
+        photo.window_light = o.window_light_max * hash01(photo.seed, 0xf116);
     const int photo_size = o.photo_size > 0 ? o.photo_size : o.query_size;
     s.rgb = home.photo().perspective(
         s.pose, geometry::PinholeCamera::from_fov(s.fov_rad, photo_size, photo_size), photo);
@@ -371,7 +330,7 @@ inline bool inside_height(const TrainingHome& home, double z) {
         }
         refs.emplace_back(best, false);
     }
-    ViewportOptions vo;
+    render::ViewportOptions vo;
     vo.width = o.pano_width;
     vo.height = o.pano_height;
     for (const auto& [p, near] : refs) {
@@ -380,7 +339,7 @@ inline bool inside_height(const TrainingHome& home, double z) {
         r.near = near;
         r.room = renderer.room_of(p);
         r.semantic = renderer.panorama(p, o.pano_width, o.pano_height).semantic;
-        r.viewport = viewport_truth(renderer, s.pose, camera, p, vo);
+        r.viewport = render::viewport_truth(renderer, s.pose, camera, p, vo);
         r.delta_t_m = q - p;
         s.references.push_back(std::move(r));
     }
@@ -430,9 +389,9 @@ struct TrainingBatch {
             throw config_error("training batch: " + std::string(name) + "_max must lie in [0, " +
                                std::to_string(int(limit)) + "], got " + std::to_string(max));
     };
-    check_light("fill_light", o.fill_light_prob, o.fill_light_max, max_fill_light);
-    check_light("sun", o.sun_prob, o.sun_max, max_sun);
-    check_light("window_light", o.window_light_prob, o.window_light_max, max_window_light);
+    check_light("fill_light", o.fill_light_prob, o.fill_light_max, render::max_fill_light);
+    check_light("sun", o.sun_prob, o.sun_max, render::max_sun);
+    check_light("window_light", o.window_light_prob, o.window_light_max, render::max_window_light);
     std::vector<std::uint64_t> unique(home_seeds.begin(), home_seeds.end());
     std::sort(unique.begin(), unique.end());
     unique.erase(std::unique(unique.begin(), unique.end()), unique.end());
@@ -457,8 +416,7 @@ struct TrainingBatch {
         try {
             const auto it =
                 std::lower_bound(unique.begin(), unique.end(), home_seeds[std::size_t(i)]);
-            Rng rng(
-                detail::mix64(detail::mix64(seed) ^ (0x7261696E00000000ull + std::uint64_t(i))));
+            Rng rng(mix64(mix64(seed) ^ (0x7261696E00000000ull + std::uint64_t(i))));
             samples[std::size_t(i)] =
                 make_training_sample(*homes[std::size_t(it - unique.begin())], rng, o);
         } catch (...) {
@@ -516,4 +474,4 @@ struct TrainingBatch {
     return t;
 }
 
-} // namespace spvloc::render
+} // namespace spvloc::data

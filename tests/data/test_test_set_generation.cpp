@@ -10,8 +10,8 @@
 
 #include <doctest/doctest.h>
 
+#include <spvloc/data/test_set_generation.hpp>
 #include <spvloc/io/image.hpp>
-#include <spvloc/localize/testset.hpp>
 #include <spvloc/render/colorize.hpp>
 #include <spvloc/render/scene_renderer.hpp>
 #include <spvloc/scene/s3d.hpp>
@@ -20,7 +20,7 @@
 namespace {
 
 namespace fs = std::filesystem;
-using spvloc::localize::TestSetOptions;
+using spvloc::data::TestSetOptions;
 
 std::string read_file(const fs::path& p) {
     std::ifstream in(p, std::ios::binary);
@@ -70,7 +70,7 @@ std::uint8_t class_of(const std::uint8_t* rgb) {
 
 } // namespace
 
-TEST_SUITE("localize") {
+TEST_SUITE("data") {
     TEST_CASE("test set: valid yaws face into the room") {
         // Two-room test scene: room A is x ∈ [0, 4], y ∈ [0, 3] m.
         const auto scene =
@@ -78,7 +78,7 @@ TEST_SUITE("localize") {
         const spvloc::render::SceneRenderer renderer(scene);
         // Near the x = 0 wall, every direction with a −x component ends within 1.6 m, every
         // direction towards +x beyond 3.5 m.
-        const auto yaws = spvloc::localize::valid_yaws_deg(renderer, {0.5, 1.5, 1.4});
+        const auto yaws = spvloc::data::facing_yaws_deg(renderer, {0.5, 1.5, 1.4});
         REQUIRE(!yaws.empty());
         CHECK(yaws.size() < 250);
         for (int yaw : yaws) {
@@ -87,31 +87,31 @@ TEST_SUITE("localize") {
             CHECK(std::sin(spvloc::deg_to_rad(yaw)) > 0.0); // yaw 90 looks along +x
         }
         // At the room centre of a 4 × 3 m room the long axis (±x, yaw ±90) wins.
-        const auto centre = spvloc::localize::valid_yaws_deg(renderer, {2.0, 1.5, 1.4});
+        const auto centre = spvloc::data::facing_yaws_deg(renderer, {2.0, 1.5, 1.4});
         CHECK(std::find(centre.begin(), centre.end(), 90) != centre.end());
         CHECK(std::find(centre.begin(), centre.end(), 0) == centre.end());
-        CHECK_THROWS_AS((void)spvloc::localize::valid_yaws_deg(renderer, {-5, 1, 1.4}),
+        CHECK_THROWS_AS((void)spvloc::data::facing_yaws_deg(renderer, {-5, 1, 1.4}),
                         spvloc::config_error);
     }
 
     TEST_CASE("test set: the semantic filter") {
         TestSetOptions o;
         std::vector<std::uint8_t> view(1000, 3); // all wall
-        CHECK_FALSE(spvloc::localize::is_informative_view(view, o));
+        CHECK_FALSE(spvloc::data::passes_view_filter(view, o.filter));
         std::fill(view.begin(), view.begin() + 300, 1);
         std::fill(view.begin() + 300, view.begin() + 600, 2);
-        CHECK(spvloc::localize::is_informative_view(view, o)); // floor, ceiling, wall
-        std::fill(view.begin(), view.begin() + 50, 0);         // 5 % void: rejected
-        CHECK_FALSE(spvloc::localize::is_informative_view(view, o));
+        CHECK(spvloc::data::passes_view_filter(view, o.filter)); // floor, ceiling, wall
+        std::fill(view.begin(), view.begin() + 50, 0);           // 5 % void: rejected
+        CHECK_FALSE(spvloc::data::passes_view_filter(view, o.filter));
         view[49] = 1; // 4.9 % void
-        CHECK(spvloc::localize::is_informative_view(view, o));
+        CHECK(spvloc::data::passes_view_filter(view, o.filter));
         // A class needs more than 0.2 % of the pixels to count.
         std::vector<std::uint8_t> thin(1000, 3);
         std::fill(thin.begin(), thin.begin() + 500, 1);
         std::fill(thin.begin() + 500, thin.begin() + 502, 4); // 0.2 % door
-        CHECK_FALSE(spvloc::localize::is_informative_view(thin, o));
+        CHECK_FALSE(spvloc::data::passes_view_filter(thin, o.filter));
         thin[502] = 4;
-        CHECK(spvloc::localize::is_informative_view(thin, o));
+        CHECK(spvloc::data::passes_view_filter(thin, o.filter));
     }
 
     TEST_CASE("test set: same seed, same files; crops re-project at their CSV pose") {
@@ -123,12 +123,12 @@ TEST_SUITE("localize") {
         o.seed = 7;
         o.per_pano = 2;
         o.fov_deg = {90.0};
-        o.furniture = spvloc::localize::FurnitureLevel::both;
+        o.furniture = spvloc::data::FurnitureLevel::both;
         const std::vector<fs::path> scenes{scene};
         std::vector<std::string> log;
-        const auto s1 = spvloc::localize::generate_test_set(
+        const auto s1 = spvloc::data::generate_test_set(
             scenes, root / "a", o, [&](const std::string& line) { log.push_back(line); });
-        const auto s2 = spvloc::localize::generate_test_set(scenes, root / "b", o);
+        const auto s2 = spvloc::data::generate_test_set(scenes, root / "b", o);
         REQUIRE(s1.queries > 0);
         CHECK(s2.queries == s1.queries);
         CHECK(s1.queries == 2 * s1.samples); // full and empty
@@ -137,7 +137,7 @@ TEST_SUITE("localize") {
         CHECK(csv_a == read_file(root / "b" / "testset.csv"));
         CHECK(read_file(root / "a" / "testset.json") == read_file(root / "b" / "testset.json"));
 
-        const auto set = spvloc::localize::read_test_set(root / "a");
+        const auto set = spvloc::data::read_test_set(root / "a");
         REQUIRE(set.queries.size() == s1.queries);
         CHECK(set.image_size == 96);
         CHECK(set.roll_axis == spvloc::geometry::RollAxis::corrected);
@@ -148,7 +148,7 @@ TEST_SUITE("localize") {
         }
 
         o.seed = 8;
-        (void)spvloc::localize::generate_test_set(scenes, root / "c", o);
+        (void)spvloc::data::generate_test_set(scenes, root / "c", o);
         CHECK(read_file(root / "c" / "testset.csv") != csv_a);
 
         const auto home = spvloc::scene::read_scene(scene);
@@ -157,13 +157,13 @@ TEST_SUITE("localize") {
              {spvloc::geometry::RollAxis::corrected, spvloc::geometry::RollAxis::paper}) {
             o.seed = 9;
             o.roll_axis = roll_axis;
-            o.furniture = spvloc::localize::FurnitureLevel::full;
+            o.furniture = spvloc::data::FurnitureLevel::full;
             o.per_pano = 1;
             o.fov_deg = {60.0, 100.0};
             const fs::path dir =
                 root / (roll_axis == spvloc::geometry::RollAxis::paper ? "paper" : "corr");
-            (void)spvloc::localize::generate_test_set(scenes, dir, o);
-            const auto checked = spvloc::localize::read_test_set(dir);
+            (void)spvloc::data::generate_test_set(scenes, dir, o);
+            const auto checked = spvloc::data::read_test_set(dir);
             CHECK(checked.roll_axis == roll_axis);
             REQUIRE(!checked.queries.empty());
             bool tilted = false;
@@ -175,12 +175,12 @@ TEST_SUITE("localize") {
                 CHECK(std::abs(q.pitch_deg) <= 10);
                 CHECK(std::abs(q.roll_deg) <= 10);
                 tilted = tilted || q.pitch_deg != 0 || q.roll_deg != 0;
-                const auto pose = spvloc::localize::ground_truth_pose(q, checked.roll_axis);
+                const auto pose = spvloc::data::ground_truth_pose(q, checked.roll_axis);
                 const auto camera = spvloc::geometry::PinholeCamera::from_fov(
                     spvloc::deg_to_rad(q.fov_deg), 96, 96);
                 const auto view = renderer.perspective(pose, camera);
                 if (q.fov_deg == 60.0)
-                    CHECK(spvloc::localize::is_informative_view(view.semantic, o));
+                    CHECK(spvloc::data::passes_view_filter(view.semantic, o.filter));
                 const auto crop = spvloc::io::read_image_rgb(checked.image_path(i).string());
                 REQUIRE(crop.width == 96);
                 const auto agreement = [&](const std::vector<std::uint8_t>& semantic) {
@@ -196,14 +196,13 @@ TEST_SUITE("localize") {
                 auto off = q;
                 off.yaw_deg += 4;
                 const double shifted = agreement(
-                    renderer
-                        .perspective(spvloc::localize::ground_truth_pose(off, roll_axis), camera)
+                    renderer.perspective(spvloc::data::ground_truth_pose(off, roll_axis), camera)
                         .semantic);
                 const auto other_axis = roll_axis == spvloc::geometry::RollAxis::paper
                                             ? spvloc::geometry::RollAxis::corrected
                                             : spvloc::geometry::RollAxis::paper;
                 const double other = agreement(
-                    renderer.perspective(spvloc::localize::ground_truth_pose(q, other_axis), camera)
+                    renderer.perspective(spvloc::data::ground_truth_pose(q, other_axis), camera)
                         .semantic);
                 sum_right += right;
                 sum_shifted += shifted;
@@ -232,23 +231,23 @@ TEST_SUITE("localize") {
         const std::vector<fs::path> scenes{two_rooms};
         TestSetOptions o;
         o.fov_deg = {190.0};
-        CHECK_THROWS_WITH_AS(spvloc::localize::generate_test_set(scenes, root, o),
+        CHECK_THROWS_WITH_AS(spvloc::data::generate_test_set(scenes, root, o),
                              doctest::Contains("FoV 190"), spvloc::config_error);
         o.fov_deg = {};
-        CHECK_THROWS_AS(spvloc::localize::generate_test_set(scenes, root, o), spvloc::config_error);
+        CHECK_THROWS_AS(spvloc::data::generate_test_set(scenes, root, o), spvloc::config_error);
         o = {};
         o.per_pano = 0;
-        CHECK_THROWS_AS(spvloc::localize::generate_test_set(scenes, root, o), spvloc::config_error);
+        CHECK_THROWS_AS(spvloc::data::generate_test_set(scenes, root, o), spvloc::config_error);
         o = {};
         o.pitch_range_deg = -1;
-        CHECK_THROWS_AS(spvloc::localize::generate_test_set(scenes, root, o), spvloc::config_error);
+        CHECK_THROWS_AS(spvloc::data::generate_test_set(scenes, root, o), spvloc::config_error);
         o = {};
         const std::vector<fs::path> missing{root / "no_scene"};
-        CHECK_THROWS_WITH_AS(spvloc::localize::generate_test_set(missing, root, o),
+        CHECK_THROWS_WITH_AS(spvloc::data::generate_test_set(missing, root, o),
                              doctest::Contains("not a scene folder"), spvloc::io_error);
         // two_rooms has a full panorama only: asking for empty ones leaves nothing to crop.
-        o.furniture = spvloc::localize::FurnitureLevel::empty;
-        CHECK_THROWS_WITH_AS(spvloc::localize::generate_test_set(scenes, root, o),
+        o.furniture = spvloc::data::FurnitureLevel::empty;
+        CHECK_THROWS_WITH_AS(spvloc::data::generate_test_set(scenes, root, o),
                              doctest::Contains("no query"), spvloc::config_error);
     }
 }
