@@ -23,8 +23,8 @@
 #include <spvloc/geometry/equirect.hpp>
 #include <spvloc/render/bvh.hpp>
 #include <spvloc/render/raycaster.hpp>
+#include <spvloc/scene/home_generator.hpp>
 #include <spvloc/scene/scene.hpp>
-#include <spvloc/scene/synth.hpp>
 #include <spvloc/scene/triangulate.hpp>
 
 namespace {

@@ -12,7 +12,7 @@
 #include <spvloc/geometry/query_rotation.hpp>
 #include <spvloc/localize.hpp>
 #include <spvloc/render/photo.hpp>
-#include <spvloc/scene/synth.hpp>
+#include <spvloc/scene/home_generator.hpp>
 
 int main(int argc, char** argv) {
     namespace loc = spvloc::localize;

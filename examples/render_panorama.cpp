@@ -8,7 +8,7 @@
 
 #include <spvloc/io/image.hpp>
 #include <spvloc/render.hpp>
-#include <spvloc/scene/synth.hpp>
+#include <spvloc/scene/home_generator.hpp>
 
 int main(int argc, char** argv) {
     const std::uint64_t seed = argc > 1 ? std::strtoull(argv[1], nullptr, 10) : 3;

@@ -3,8 +3,8 @@
 #pragma once
 
 #include <spvloc/scene/builder.hpp>
+#include <spvloc/scene/home_generator.hpp>
 #include <spvloc/scene/s3d.hpp>
 #include <spvloc/scene/scene.hpp>
-#include <spvloc/scene/synth.hpp>
 #include <spvloc/scene/triangulate.hpp>
 #include <spvloc/scene/zind.hpp>

@@ -14,8 +14,8 @@
 #include <spvloc/io/image.hpp>
 #include <spvloc/render/colorize.hpp>
 #include <spvloc/render/scene_renderer.hpp>
+#include <spvloc/scene/home_generator.hpp>
 #include <spvloc/scene/s3d.hpp>
-#include <spvloc/scene/synth.hpp>
 
 namespace {
 

@@ -15,8 +15,8 @@
 #include <spvloc/localize.hpp>
 #include <spvloc/render/photo.hpp>
 #include <spvloc/scene/builder.hpp>
+#include <spvloc/scene/home_generator.hpp>
 #include <spvloc/scene/s3d.hpp>
-#include <spvloc/scene/synth.hpp>
 #include <spvloc/testing/synthetic_weights.hpp>
 
 using namespace spvloc;

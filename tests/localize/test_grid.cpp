@@ -6,7 +6,7 @@
 
 #include <spvloc/localize/grid.hpp>
 #include <spvloc/localize/preprocess.hpp>
-#include <spvloc/scene/synth.hpp>
+#include <spvloc/scene/home_generator.hpp>
 
 #include "render/two_rooms.hpp"
 

@@ -14,8 +14,8 @@
 #include <spvloc/io/image.hpp>
 #include <spvloc/localize.hpp>
 #include <spvloc/render/photo.hpp>
+#include <spvloc/scene/home_generator.hpp>
 #include <spvloc/scene/s3d.hpp>
-#include <spvloc/scene/synth.hpp>
 #include <spvloc/testing/synthetic_weights.hpp>
 
 using namespace spvloc;

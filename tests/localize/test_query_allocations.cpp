@@ -9,7 +9,7 @@
 #include <spvloc/geometry/query_rotation.hpp>
 #include <spvloc/localize.hpp>
 #include <spvloc/render/photo.hpp>
-#include <spvloc/scene/synth.hpp>
+#include <spvloc/scene/home_generator.hpp>
 #include <spvloc/testing/alloc_count.hpp>
 #include <spvloc/testing/synthetic_weights.hpp>
 #include <spvloc/testing/thread_count_guard.hpp>

@@ -273,7 +273,7 @@ TEST_SUITE("scene") {
         }
     }
 
-    TEST_CASE("scene/synth: deterministic per seed and within the requested ranges") {
+    TEST_CASE("scene/home_generator: deterministic per seed and within the requested ranges") {
         const Scene a = generate_home(42, {.furnished = true});
         const Scene b = generate_home(42, {.furnished = true});
         CHECK(testing::scene_difference(a, b, 0.0) == "");
@@ -319,7 +319,7 @@ TEST_SUITE("scene") {
         CHECK(french > 0);
     }
 
-    TEST_CASE("scene/synth: the plain finish redraws materials only, deterministically") {
+    TEST_CASE("scene/home_generator: the plain finish redraws materials only, deterministically") {
         const Scene original = generate_home(7, {.furnished = true});
         Scene a = original, b = original;
         apply_plain_finish(a, 7);

@@ -4,7 +4,7 @@
 #include <string>
 
 #include <spvloc/data/generated_home.hpp>
-#include <spvloc/scene/synth.hpp>
+#include <spvloc/scene/home_generator.hpp>
 
 #include "cli.hpp"
 

@@ -31,8 +31,8 @@
 #include <spvloc/render/photo.hpp>
 #include <spvloc/render/scene_renderer.hpp>
 #include <spvloc/render/viewport.hpp>
+#include <spvloc/scene/home_generator.hpp>
 #include <spvloc/scene/scene.hpp>
-#include <spvloc/scene/synth.hpp>
 
 namespace spvloc::data {
 
