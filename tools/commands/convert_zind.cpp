@@ -45,7 +45,7 @@ const spvloc::cli::Registrar registrar{
              throw spvloc::cli::usage_error("expected TOUR_DIR and OUT_DIR");
          const fs::path tour = args.positional()[0], out = args.positional()[1];
          const fs::path data = tour / "zind_data.json";
-         const nlohmann::json doc = s3d_detail::parse_file(data);
+         const nlohmann::json doc = read_json(data);
          const std::vector<std::string> floors = zind_floor_names(doc, data.string());
          const long only = args.integer("floor", -1);
          if (only >= long(floors.size()))

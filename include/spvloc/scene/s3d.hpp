@@ -51,7 +51,22 @@ inline constexpr double planarity_tolerance_m = 0.05;
     return "class_" + std::to_string(id);
 }
 
-namespace s3d_detail {
+/// Reads and parses the JSON file at `path` (annotation_3d.json, zind_data.json, ...). Throws
+/// io_error when it cannot be read and format_error naming it when it is not JSON.
+[[nodiscard]] inline nlohmann::json read_json(const std::filesystem::path& path) {
+    std::ifstream in(path, std::ios::binary);
+    if (!in)
+        throw io_error(path.string() + ": cannot open file");
+    try {
+        return nlohmann::json::parse(in);
+    } catch (const nlohmann::json::exception& e) { // parse_error, or out_of_range for 1e999
+        std::string msg = e.what();
+        std::replace(msg.begin(), msg.end(), '\n', ' ');
+        throw format_error(path.string() + ": malformed JSON: " + msg);
+    }
+}
+
+namespace detail {
 
 using nlohmann::json;
 
@@ -115,19 +130,6 @@ inline std::string at(const std::string& name, std::size_t i) {
     return name + "[" + std::to_string(i) + "]";
 }
 
-inline json parse_file(const std::filesystem::path& path) {
-    std::ifstream in(path, std::ios::binary);
-    if (!in)
-        throw io_error(path.string() + ": cannot open file");
-    try {
-        return json::parse(in);
-    } catch (const json::exception& e) { // parse_error, or out_of_range for 1e999
-        std::string msg = e.what();
-        std::replace(msg.begin(), msg.end(), '\n', ' ');
-        throw format_error(path.string() + ": malformed JSON: " + msg);
-    }
-}
-
 inline SemanticClass plane_class(const Reader& r, const std::string& type,
                                  const std::string& where) {
     auto starts = [&](const char* p) { return type.rfind(p, 0) == 0; };
@@ -187,7 +189,7 @@ inline Material material_from(const Reader& r, const json& j, const std::string&
     return m;
 }
 
-} // namespace s3d_detail
+} // namespace detail
 
 /// Parses a Structured3D annotation_3d.json document (mm) into polygons, rooms and openings
 /// (metres), as reference section 9 describes: each plane's lines are chained into closed
@@ -195,7 +197,7 @@ inline Material material_from(const Reader& r, const json& j, const std::string&
 /// plane sharing a junction with them (open passages share none). Every error is a
 /// format_error naming `path` and the field.
 [[nodiscard]] inline Scene parse_annotation(const nlohmann::json& doc, const std::string& path) {
-    using namespace s3d_detail;
+    using namespace detail;
     const Reader r(path);
     if (!doc.is_object() || !doc.contains("junctions") || !doc.contains("planes"))
         throw format_error(path +
@@ -390,7 +392,7 @@ inline Material material_from(const Reader& r, const json& j, const std::string&
 
 /// Reads an annotation_3d.json file (see parse_annotation).
 [[nodiscard]] inline Scene read_annotation(const std::filesystem::path& path) {
-    return parse_annotation(s3d_detail::parse_file(path), path.string());
+    return parse_annotation(read_json(path), path.string());
 }
 
 /// The annotation_3d.json document of a scene (mm): junctions deduplicated by exact position,
@@ -445,7 +447,7 @@ inline Material material_from(const Reader& r, const json& j, const std::string&
     for (std::size_t p = 0; p < scene.polygons.size(); ++p) {
         const Polygon& poly = scene.polygons[p];
         ps.push_back({{"ID", p},
-                      {"type", s3d_detail::class_name(poly.semantic)},
+                      {"type", detail::class_name(poly.semantic)},
                       {"normal", {poly.normal.x(), poly.normal.y(), poly.normal.z()}},
                       {"offset", m_to_mm(poly.offset_m)}});
     }
@@ -502,7 +504,7 @@ inline void write_annotation(const Scene& scene, const std::filesystem::path& pa
 /// Parses bbox_3d.json.
 [[nodiscard]] inline std::vector<ObjectBox> parse_objects(const nlohmann::json& doc,
                                                           const std::string& path) {
-    using namespace s3d_detail;
+    using namespace detail;
     const Reader r(path);
     if (!doc.is_array())
         r.fail("", "expected an array of boxes");
@@ -530,7 +532,7 @@ inline void write_annotation(const Scene& scene, const std::filesystem::path& pa
 
 /// appearance.json of the scene (materials, lights in mm).
 [[nodiscard]] inline nlohmann::json appearance_json(const Appearance& a) {
-    using s3d_detail::material_json;
+    using detail::material_json;
     nlohmann::json doc;
     doc["version"] = 1;
     doc["defaults"] = {{"wall", material_json(a.wall_default)},
@@ -558,7 +560,7 @@ inline void write_annotation(const Scene& scene, const std::filesystem::path& pa
 /// Parses appearance.json.
 [[nodiscard]] inline Appearance parse_appearance(const nlohmann::json& doc,
                                                  const std::string& path) {
-    using namespace s3d_detail;
+    using namespace detail;
     const Reader r(path);
     Appearance a;
     a.present = true;
@@ -640,11 +642,9 @@ inline constexpr std::string_view renderings_folder = "2D_rendering";
                        ": not a Structured3D scene folder (no annotation_3d.json)");
     Scene scene = read_annotation(files.annotation);
     if (fs::exists(files.objects, ec))
-        scene.objects =
-            parse_objects(s3d_detail::parse_file(files.objects), files.objects.string());
+        scene.objects = parse_objects(read_json(files.objects), files.objects.string());
     if (fs::exists(files.appearance, ec))
-        scene.appearance =
-            parse_appearance(s3d_detail::parse_file(files.appearance), files.appearance.string());
+        scene.appearance = parse_appearance(read_json(files.appearance), files.appearance.string());
     const fs::path renders = location / renderings_folder;
     if (fs::is_directory(renders, ec)) {
         for (const auto& entry : fs::directory_iterator(renders)) {

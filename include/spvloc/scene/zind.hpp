@@ -90,7 +90,7 @@ inline constexpr double zind_same_door_m = 0.5;
 /// The floor names of a tour (keys of `merger`), sorted.
 [[nodiscard]] inline std::vector<std::string> zind_floor_names(const nlohmann::json& doc,
                                                                const std::string& path) {
-    const s3d_detail::Reader r(path);
+    const detail::Reader r(path);
     const nlohmann::json& merger = r.get(doc, "merger", "");
     if (!merger.is_object())
         r.fail("merger", "expected an object of floors");
@@ -120,7 +120,7 @@ inline constexpr double zind_same_door_m = 0.5;
                                                   const std::string& path,
                                                   const std::string& floor_name) {
     using nlohmann::json;
-    const s3d_detail::Reader r(path);
+    const detail::Reader r(path);
     const json& scales = r.get(doc, "scale_meters_per_coordinate", "");
     const json& scale_v = r.get(scales, floor_name, "scale_meters_per_coordinate");
     if (scale_v.is_null())
@@ -205,7 +205,7 @@ inline constexpr double zind_same_door_m = 0.5;
                 const json& layout = r.get(pano, "layout_raw", where);
                 const json& verts = r.array(layout, "vertices", lw);
                 for (std::size_t k = 0; k < verts.size(); ++k) {
-                    const std::string vw = s3d_detail::at(lw + ".vertices", k);
+                    const std::string vw = detail::at(lw + ".vertices", k);
                     if (!verts[k].is_array() || verts[k].size() != 2)
                         r.fail(vw, "expected [x, y]");
                     room.outline.push_back(to_world(
@@ -218,7 +218,7 @@ inline constexpr double zind_same_door_m = 0.5;
                 for (std::size_t k = 0; k < room.outline.size(); ++k)
                     if ((room.outline[k] - room.outline[(k + 1) % room.outline.size()]).norm() <
                         1e-3)
-                        r.fail(s3d_detail::at(lw + ".vertices", (k + 1) % room.outline.size()),
+                        r.fail(detail::at(lw + ".vertices", (k + 1) % room.outline.size()),
                                "duplicate vertex (within 1 mm of the previous one)");
                 std::vector<Eigen::Vector3d> floor3;
                 for (const auto& v : room.outline)
@@ -237,9 +237,9 @@ inline constexpr double zind_same_door_m = 0.5;
                         r.fail(kw, "expected triplets (left point, right point, [bottom, top])");
                     auto point = [&](std::size_t k) {
                         if (!list[k].is_array() || list[k].size() != 2)
-                            r.fail(s3d_detail::at(kw, k), "expected 2 numbers");
-                        return Eigen::Vector2d(r.number(list[k][0], s3d_detail::at(kw, k)),
-                                               r.number(list[k][1], s3d_detail::at(kw, k)));
+                            r.fail(detail::at(kw, k), "expected 2 numbers");
+                        return Eigen::Vector2d(r.number(list[k][0], detail::at(kw, k)),
+                                               r.number(list[k][1], detail::at(kw, k)));
                     };
                     for (std::size_t k = 0; k < list.size(); k += 3) {
                         const Eigen::Vector2d zz = point(k + 2);
