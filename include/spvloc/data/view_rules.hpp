@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <array>
 #include <cstdint>
+#include <limits>
 #include <span>
 #include <vector>
 
@@ -63,8 +64,8 @@ struct ViewFilter {
     double max_void_fraction = 0.05;   ///< rendered void below this fraction
     int min_classes = 3;               ///< at least this many of classes 1–5 ...
     double min_class_fraction = 0.002; ///< ... each covering more than this fraction
-    double max_door_fraction = 1.0;    ///< door below this fraction (1: no limit)
-    double max_window_fraction = 1.0;  ///< window below this fraction (1: no limit)
+    double max_door_fraction = std::numeric_limits<double>::infinity();   ///< door below this
+    double max_window_fraction = std::numeric_limits<double>::infinity(); ///< window below this
 };
 
 /// The training batch filter of the reference (FILTER_PANO_SAMPLES): door and window below 70 %.
@@ -79,12 +80,9 @@ inline constexpr ViewFilter test_view_filter{};
     int classes = 0;
     for (std::size_t c = 1; c < f.size(); ++c)
         classes += f[c] > filter.min_class_fraction;
-    const auto below = [](double fraction, double limit) {
-        return limit >= 1.0 || fraction < limit;
-    };
     return f[0] < filter.max_void_fraction && classes >= filter.min_classes &&
-           below(f[std::size_t(scene::SemanticClass::door)], filter.max_door_fraction) &&
-           below(f[std::size_t(scene::SemanticClass::window)], filter.max_window_fraction);
+           f[std::size_t(scene::SemanticClass::door)] < filter.max_door_fraction &&
+           f[std::size_t(scene::SemanticClass::window)] < filter.max_window_fraction;
 }
 
 } // namespace spvloc::data
