@@ -9,8 +9,9 @@
 # FILL=L renders ours with `spvloc render --fill-light L` (evener light, docs/rendering.md): how
 # much the model reads the lighting rather than the layout. LIGHT=N renders them with
 # `--light-samples N` (smooth light, no render grain), SUN=S with `--sun S` (sunlight patches
-# through a window of each room), WINDOW=W with `--window-light W` (daylight from the windows).
-#   [PER_PANO=20] [FILL=0] [LIGHT=1] [SUN=0] [WINDOW=0] scripts/s3d_localize.sh MODEL [OUT=s3d_eval] [SCENE=../shared/data/structured3d/scene_03262]
+# through a window of each room), WINDOW=W with `--window-light W` (daylight from the windows),
+# GLASS=G with `--glass-doors G` (that share of the doors in glass).
+#   [PER_PANO=20] [FILL=0] [LIGHT=1] [SUN=0] [WINDOW=0] [GLASS=0] scripts/s3d_localize.sh MODEL [OUT=s3d_eval] [SCENE=../shared/data/structured3d/scene_03262]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 if [[ $# -lt 1 ]]; then
@@ -38,7 +39,7 @@ for cam in "$scene"/2D_rendering/*/panorama/camera_xyz.txt; do
   at=$(awk '{printf "%.6f,%.6f,%.6f", $1 / 1000, $2 / 1000, $3 / 1000}' "$cam")
   "$spvloc" render "$ours" --at "$at" --kind rgb --size 512x1024 \
     --fill-light "${FILL:-0}" --light-samples "${LIGHT:-1}" \
-    --sun "${SUN:-0}" --window-light "${WINDOW:-0}" --out "$dir/full/rgb_rawlight.png" >/dev/null
+    --sun "${SUN:-0}" --window-light "${WINDOW:-0}" --glass-doors "${GLASS:-0}" --out "$dir/full/rgb_rawlight.png" >/dev/null
   cp "$dir/full/rgb_rawlight.png" "$dir/empty/rgb_rawlight.png"
 done
 # The same crops (same seed and panoramas) from each; FoV 90, pitch/roll ±10 as the README's

@@ -287,7 +287,7 @@ PYBIND11_MODULE(spvloc_py, m) {
            int photo_size, double fov_focus_prob, const std::vector<double>& fov_focus_deg,
            int home_max_rooms, double plain_finish_prob, double fill_light_prob,
            double fill_light_max, double sun_prob, double sun_max, double window_light_prob,
-           double window_light_max) {
+           double window_light_max, double glass_door_prob, double glass_door_max) {
             data::TrainingSampleOptions o;
             o.home_max_rooms = home_max_rooms;
             o.plain_finish_prob = plain_finish_prob;
@@ -297,6 +297,8 @@ PYBIND11_MODULE(spvloc_py, m) {
             o.sun_max = float(sun_max);
             o.window_light_prob = window_light_prob;
             o.window_light_max = float(window_light_max);
+            o.glass_door_prob = glass_door_prob;
+            o.glass_door_max = float(glass_door_max);
             o.query_size = query_size;
             o.photo_size = photo_size;
             o.fov_focus_prob = fov_focus_prob;
@@ -369,6 +371,7 @@ PYBIND11_MODULE(spvloc_py, m) {
         py::arg("plain_finish_prob") = 0.0, py::arg("fill_light_prob") = 0.0,
         py::arg("fill_light_max") = 1.0, py::arg("sun_prob") = 0.0, py::arg("sun_max") = 6.0,
         py::arg("window_light_prob") = 0.0, py::arg("window_light_max") = 2.0,
+        py::arg("glass_door_prob") = 0.0, py::arg("glass_door_max") = 1.0,
         "Synthesises a training batch (one sample per home seed) without the GIL; returns a dict "
         "of numpy arrays (see docs/training.md).");
 }

@@ -104,6 +104,11 @@ class DataConfig:
     # [0, window_light_max] (render::PhotoOptions::window_light).
     window_light_prob: float = 0.0
     window_light_max: float = 2.0
+    # Share of query photos with glass doors, a share of the home's doors drawn from
+    # [0, glass_door_max] (render::PhotoOptions::glass_doors): real balcony and patio doors
+    # are glass, and the network must not take them for windows.
+    glass_door_prob: float = 0.0
+    glass_door_max: float = 1.0
     # Queries per home in a batch: batch_size / queries_per_home homes, so that each query
     # also meets the other queries' panoramas of other rooms (wrong-room negatives).
     queries_per_home: int = 1
@@ -146,7 +151,9 @@ def sampler_options(data: DataConfig, query_size: int, pano_size=(128, 256), tra
                 fill_light_max=float(data.fill_light_max),
                 sun_prob=float(data.sun_prob), sun_max=float(data.sun_max),
                 window_light_prob=float(data.window_light_prob),
-                window_light_max=float(data.window_light_max))
+                window_light_max=float(data.window_light_max),
+                glass_door_prob=float(data.glass_door_prob),
+                glass_door_max=float(data.glass_door_max))
 
 
 class QueryAugmentation:

@@ -317,10 +317,11 @@ def test_plain_finish_brightens_the_homes_and_reaches_the_sampler():
         sp.make_batch(SEEDS, 3, plain_finish_prob=1.5, **kw)
 
 
-@pytest.mark.parametrize("lever, brighter", [("fill_light", 10), ("sun", 0), ("window_light", 0)])
-def test_light_levers_brighten_the_photos_and_reach_the_sampler(lever, brighter):
+@pytest.mark.parametrize("lever, brighter",
+                         [("fill_light", 10), ("sun", 0), ("window_light", 0), ("glass_door", None)])
+def test_photo_levers_change_the_photos_only_and_reach_the_sampler(lever, brighter):
     # The same poses and panoramas; only the photos get the extra light (the sun only where it
-    # shines through a window).
+    # shines through a window), or glass doors (brighter None: they need not brighten).
     cfg = data_mod.DataConfig(**{f"{lever}_prob": 1.0, f"{lever}_max": 0.8})
     opts = data_mod.sampler_options(cfg, 32, (32, 64))
     assert opts[f"{lever}_prob"] == 1.0 and opts[f"{lever}_max"] == 0.8
@@ -329,6 +330,9 @@ def test_light_levers_brighten_the_photos_and_reach_the_sampler(lever, brighter)
     lit = sp.make_batch(SEEDS, 3, **{f"{lever}_prob": 1.0}, **kw)
     np.testing.assert_array_equal(usual["pano_semantic"], lit["pano_semantic"])
     np.testing.assert_array_equal(usual["query_position"], lit["query_position"])
-    assert lit["query_rgb"].mean() > usual["query_rgb"].mean() + brighter
+    if brighter is None:
+        assert not np.array_equal(lit["query_rgb"], usual["query_rgb"])
+    else:
+        assert lit["query_rgb"].mean() > usual["query_rgb"].mean() + brighter
     with pytest.raises(Exception, match=f"{lever}_prob must lie in"):
         sp.make_batch(SEEDS, 3, **{f"{lever}_prob": -0.5}, **kw)

@@ -154,21 +154,25 @@ TEST_SUITE("data") {
         CHECK(wide > small + 20);
     }
 
-    TEST_CASE("fill light, sunlight and window light change the photos only, for their share") {
+    TEST_CASE("fill light, sunlight, window light and glass doors change the photos only, for "
+              "their share") {
         struct Lever {
             const char* name;
             double data::TrainingSampleOptions::*prob;
             float data::TrainingSampleOptions::*max;
             float max_limit;
-            int min_brighter; ///< of 8 photos (every fill shows; the sun only through a window)
+            int min_changed; ///< of 8 photos (every fill shows; the sun only through a window)
+            bool brightens;  ///< a light: it never darkens a photo
         };
         for (const Lever& lever :
              {Lever{"fill_light", &data::TrainingSampleOptions::fill_light_prob,
-                    &data::TrainingSampleOptions::fill_light_max, 10, 7},
+                    &data::TrainingSampleOptions::fill_light_max, 10, 7, true},
               Lever{"sun", &data::TrainingSampleOptions::sun_prob,
-                    &data::TrainingSampleOptions::sun_max, 20, 1},
+                    &data::TrainingSampleOptions::sun_max, 20, 1, true},
               Lever{"window_light", &data::TrainingSampleOptions::window_light_prob,
-                    &data::TrainingSampleOptions::window_light_max, 10, 4}}) {
+                    &data::TrainingSampleOptions::window_light_max, 10, 4, true},
+              Lever{"glass_door", &data::TrainingSampleOptions::glass_door_prob,
+                    &data::TrainingSampleOptions::glass_door_max, 1, 1, false}}) {
             CAPTURE(lever.name);
             data::TrainingSampleOptions o = small_options(16);
             const std::vector<std::uint64_t> seeds{3, 3, 8, 8, 11, 11, 12, 12};
@@ -179,18 +183,19 @@ TEST_SUITE("data") {
             CHECK(lit.query_semantic == plain.query_semantic);
             CHECK(lit.pano_semantic == plain.pano_semantic);
             const std::size_t per_photo = plain.query_rgb.size() / seeds.size();
-            int brighter = 0, darker = 0;
+            int changed = 0, darker = 0;
             for (std::size_t i = 0; i < seeds.size(); ++i) {
                 double a = 0, b = 0;
                 for (std::size_t k = i * per_photo; k < (i + 1) * per_photo; ++k) {
                     a += plain.query_rgb[k];
                     b += lit.query_rgb[k];
                 }
-                brighter += b > a;
+                changed += b != a;
                 darker += b < a;
             }
-            CHECK(darker == 0); // extra light never darkens a photo
-            CHECK(brighter >= lever.min_brighter);
+            if (lever.brightens)
+                CHECK(darker == 0); // extra light never darkens a photo
+            CHECK(changed >= lever.min_changed);
             o.*lever.prob = 0.5;
             const data::TrainingBatch half = data::make_training_batch(seeds, 1, o);
             int unchanged = 0;

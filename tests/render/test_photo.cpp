@@ -177,6 +177,77 @@ TEST_SUITE("render") {
         CHECK(b > 1.02 * a);
     }
 
+    TEST_CASE_FIXTURE(LightScene, "glass doors change the door's pixels only, for their share, "
+                                  "and show what lies behind from either side") {
+        // Looking at the door between the rooms (x = 4, y in [1, 2], z in [0, 2]) from the
+        // living room, along its normal, or from the bedroom, against it.
+        for (const bool from_bedroom : {false, true}) {
+            CAPTURE(from_bedroom);
+            const auto pose =
+                from_bedroom ? spvloc::geometry::query_pose({6, 1.5, 1.0}, {-spvloc::pi / 2, 0, 0})
+                             : spvloc::geometry::query_pose({2, 1.5, 1.0}, {spvloc::pi / 2, 0, 0});
+            const auto cam =
+                spvloc::geometry::PinholeCamera::from_fov(spvloc::deg_to_rad(70), 48, 48);
+            const auto semantic =
+                spvloc::render::SceneRenderer(scene)
+                    .perspective(pose, cam, spvloc::render::Extent::home, {true, false, false})
+                    .semantic;
+            // The spread of the door's grey levels: a pane shows the other room's floor and walls,
+            // a frame or an opaque door is one colour.
+            const auto door_spread = [&](const spvloc::geometry::ImageU8& img) {
+                double sum = 0, sq = 0;
+                int n = 0;
+                for (std::size_t i = 0; i < semantic.size(); ++i)
+                    if (semantic[i] == std::uint8_t(spvloc::scene::SemanticClass::door)) {
+                        const double v =
+                            img.pixels[3 * i] + img.pixels[3 * i + 1] + img.pixels[3 * i + 2];
+                        sum += v;
+                        sq += v * v;
+                        ++n;
+                    }
+                return std::sqrt(std::max(0.0, sq / n - (sum / n) * (sum / n)));
+            };
+            o.seed = 1;
+            o.glass_doors = 1.0f;
+            const double glass_spread = door_spread(renderer.perspective(pose, cam, o));
+            o.glass_doors = 0.0f;
+            const double opaque_spread = door_spread(renderer.perspective(pose, cam, o));
+            CAPTURE(glass_spread);
+            CAPTURE(opaque_spread);
+            CHECK(glass_spread > 2 * opaque_spread);
+
+            const auto changed = [&](std::uint64_t seed, float share) {
+                o.seed = seed;
+                o.glass_doors = 0.0f;
+                const auto opaque = renderer.perspective(pose, cam, o);
+                o.glass_doors = share;
+                const auto glass = renderer.perspective(pose, cam, o);
+                int door_pixels = 0, on_door = 0, elsewhere = 0;
+                for (std::size_t i = 0; i < semantic.size(); ++i) {
+                    const bool door =
+                        semantic[i] == std::uint8_t(spvloc::scene::SemanticClass::door);
+                    const bool differs =
+                        !std::equal(opaque.pixels.begin() + std::ptrdiff_t(3 * i),
+                                    opaque.pixels.begin() + std::ptrdiff_t(3 * i + 3),
+                                    glass.pixels.begin() + std::ptrdiff_t(3 * i));
+                    door_pixels += door;
+                    (door ? on_door : elsewhere) += differs;
+                }
+                CHECK(door_pixels > 100);
+                CHECK(elsewhere == 0); // the walls, floor and passage keep every pixel
+                return double(on_door) / double(door_pixels);
+            };
+            CHECK(changed(1, 1.0f) > 0.8); // frame and panes: the whole door looks different
+            CHECK(changed(1, 0.0f) == 0.0);
+            int glass = 0;
+            for (std::uint64_t seed = 0; seed < 16; ++seed)
+                glass += changed(seed, 0.5f) > 0.8;
+            CAPTURE(glass);
+            CHECK(glass >= 4); // about half of the photos have this door in glass
+            CHECK(glass <= 12);
+        }
+    }
+
     TEST_CASE("photo perspective view matches the panorama's content") {
         const auto scene = spvloc::test::two_rooms();
         const spvloc::render::PhotoRenderer renderer(scene);

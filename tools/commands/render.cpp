@@ -42,8 +42,9 @@ std::pair<int, int> parse_size(const std::string& text) {
     return {h, w};
 }
 
-/// A light strength option in [0, max] (default 0), or throws usage_error naming it.
-float light_strength(const Args& args, const std::string& name, float max) {
+/// An rgb knob (a light strength or the glass-door share) in [0, max] (default 0), or throws
+/// usage_error naming it.
+float rgb_amount(const Args& args, const std::string& name, float max) {
     const float value = float(args.number(name, 0.0));
     if (!(value >= 0.0f && value <= max))
         throw usage_error("--" + name + " must lie in [0, " + std::to_string(int(max)) + "], got " +
@@ -53,7 +54,8 @@ float light_strength(const Args& args, const std::string& name, float max) {
 
 int run(const Args& args) {
     args.allow_only({"at", "kind", "size", "yaw", "pitch", "roll", "fov", "out", "extent", "empty",
-                     "seed", "fill-light", "light-samples", "sun", "window-light", "help"});
+                     "seed", "fill-light", "light-samples", "sun", "window-light", "glass-doors",
+                     "help"});
     if (args.positional().size() != 1)
         throw usage_error("expected one SCENE (folder or annotation_3d.json)");
     const std::string kind = args.str("kind", "semantic");
@@ -94,16 +96,17 @@ int run(const Args& args) {
         spvloc::render::PhotoOptions options;
         options.seed = std::uint64_t(args.integer("seed", 0));
         options.furnished = !args.flag("empty");
-        options.fill_light = light_strength(args, "fill-light", spvloc::render::max_fill_light);
-        options.sun = light_strength(args, "sun", spvloc::render::max_sun);
-        options.window_light =
-            light_strength(args, "window-light", spvloc::render::max_window_light);
+        options.fill_light = rgb_amount(args, "fill-light", spvloc::render::max_fill_light);
+        options.sun = rgb_amount(args, "sun", spvloc::render::max_sun);
+        options.window_light = rgb_amount(args, "window-light", spvloc::render::max_window_light);
+        options.glass_doors = rgb_amount(args, "glass-doors", 1.0f);
         options.light_samples =
             int(args.integer("light-samples", 1, 1, spvloc::render::max_light_samples));
         img = perspective ? renderer.perspective(*pose, *camera, options)
                           : renderer.panorama(position, width, height, options);
     } else {
-        for (const char* rgb_only : {"fill-light", "light-samples", "sun", "window-light"})
+        for (const char* rgb_only :
+             {"fill-light", "light-samples", "sun", "window-light", "glass-doors"})
             if (args.has(rgb_only))
                 throw usage_error("--" + std::string(rgb_only) + " applies to --kind rgb only");
         const spvloc::render::SceneRenderer renderer(scene);
@@ -126,7 +129,7 @@ const spvloc::cli::Registrar registrar{
     "render",
     {"render SCENE --at X,Y,Z [--kind semantic|depth|normal|rgb] [--yaw D --pitch D --roll D "
      "--fov D] [--size HxW] [--extent room|home] [--empty] [--seed N] [--fill-light L] "
-     "[--light-samples N] [--sun S] [--window-light W] --out F.png",
+     "[--light-samples N] [--sun S] [--window-light W] [--glass-doors G] --out F.png",
      "render a panorama or perspective view of a scene (metres, degrees)",
      {"help", "empty"},
      run,
@@ -150,6 +153,8 @@ const spvloc::cli::Registrar registrar{
                   "direction comes from --seed): sharp bright patches"},
       {"--window-light W", "rgb daylight from the windows into their rooms (default 0, at "
                            "most 10; 1 is the designed strength)"},
+      {"--glass-doors G", "rgb share of the doors that are glass, each decided from --seed "
+                          "(default 0, at most 1)"},
       {"--out F.png", "the image to write"}}}};
 
 } // namespace

@@ -88,6 +88,11 @@ struct TrainingSampleOptions {
     /// window_light, drawn uniformly from [0, window_light_max]).
     double window_light_prob = 0;
     float window_light_max = 2.0f;
+    /// Probability that a query photo has glass doors (render::PhotoOptions::glass_doors, the
+    /// share of doors drawn uniformly from [0, glass_door_max]): real apartments' balcony and
+    /// patio doors are glass, which a network trained on opaque doors reads as windows.
+    double glass_door_prob = 0;
+    float glass_door_max = 1.0f;
 };
 
 /// One reference panorama of a sample.
@@ -287,6 +292,8 @@ inline bool inside_height(const TrainingHome& home, double z) {
         photo.sun = o.sun_max * hash01(photo.seed, 0xf114);
     if (hash01(photo.seed, 0xf115) < o.window_light_prob)
         photo.window_light = o.window_light_max * hash01(photo.seed, 0xf116);
+    if (hash01(photo.seed, 0xf117) < o.glass_door_prob)
+        photo.glass_doors = o.glass_door_max * hash01(photo.seed, 0xf118);
     const int photo_size = o.photo_size > 0 ? o.photo_size : o.query_size;
     s.rgb = home.photo().perspective(
         s.pose, geometry::PinholeCamera::from_fov(s.fov_rad, photo_size, photo_size), photo);
@@ -392,6 +399,7 @@ struct TrainingBatch {
     check_light("fill_light", o.fill_light_prob, o.fill_light_max, render::max_fill_light);
     check_light("sun", o.sun_prob, o.sun_max, render::max_sun);
     check_light("window_light", o.window_light_prob, o.window_light_max, render::max_window_light);
+    check_light("glass_door", o.glass_door_prob, o.glass_door_max, 1.0f);
     std::vector<std::uint64_t> unique(home_seeds.begin(), home_seeds.end());
     std::sort(unique.begin(), unique.end());
     unique.erase(std::unique(unique.begin(), unique.end()), unique.end());

@@ -54,6 +54,11 @@ struct PhotoOptions {
     /// Strength of the windows as area lights into their rooms (0: off, the renders of before
     /// the window lights worked; 1: their designed strength): daylight through the windows.
     float window_light = 0.0f;
+    /// Share of the home's doors that are glass in this photo (0: none, 1: all; each door
+    /// decided from `seed`): a frame and bars around panes that show what lies behind, as the
+    /// glass balcony and patio doors of real apartments. The semantic model's doors are
+    /// unchanged, so the network has to tell a glass door from a window.
+    float glass_doors = 0.0f;
 };
 
 /// The largest PhotoOptions::fill_light the CLI and the training sampler accept (five times
@@ -242,6 +247,7 @@ class PhotoRenderer {
         }
         prepare_lights();
         prepare_holes();
+        prepare_doors();
         prepare_textures();
     }
 
@@ -286,6 +292,10 @@ class PhotoRenderer {
     }
 
   private:
+    /// Panes of glass doors one camera ray passes through at most (a door's two faces, then
+    /// another door behind it).
+    static constexpr int max_glass_depth = 4;
+
     struct Camera {
         Eigen::Vector3f gain; ///< exposure × white balance
         float noise_sigma;
@@ -430,6 +440,49 @@ class PhotoRenderer {
         }
     }
 
+    /// One id per door (its opening, so that the faces of one door agree; a door polygon in no
+    /// opening is its own door) and each door's look when glass: frame colour and a bar.
+    void prepare_doors() {
+        const scene::Scene& s = *scene_;
+        door_id_.resize(s.polygons.size());
+        for (std::size_t pi = 0; pi < s.polygons.size(); ++pi)
+            door_id_[pi] = std::uint64_t(s.openings.size() + pi);
+        for (std::size_t o = 0; o < s.openings.size(); ++o)
+            for (int pi : s.openings[o].polygon_indices)
+                if (pi >= 0 && std::size_t(pi) < s.polygons.size())
+                    door_id_[std::size_t(pi)] = std::uint64_t(o);
+    }
+
+    /// Whether door polygon `polygon` is glass in this photo (PhotoOptions::glass_doors).
+    bool glass_door(int polygon, const PhotoOptions& o) const {
+        return o.glass_doors > 0.0f && polygon >= 0 &&
+               hash01(o.seed, 0x91a55, door_id_[std::size_t(polygon)]) < o.glass_doors;
+    }
+
+    /// Whether point p of glass door `polygon` is its 7 cm frame or a 5 cm bar, not glass: a
+    /// vertical bar in doors wider than 1.2 m (a pair of doors), and in half the doors a
+    /// horizontal one 0.9 m above the floor.
+    bool glass_door_frame(int polygon, const Eigen::Vector3f& p) const {
+        bool door = false;
+        const HoleRect* near = nullptr;
+        if (hole_distance(polygon, p, door, near) > -0.07f || !near)
+            return true;
+        const float s = along_polygon(polygon, p), width = near->s1 - near->s0;
+        const bool rail = hash01(door_id_[std::size_t(polygon)], 0x91a56) < 0.5f;
+        return (width > 1.2f && std::abs(s - 0.5f * (near->s0 + near->s1)) < 0.025f) ||
+               (rail && std::abs(p.z() - (near->z0 + 0.9f)) < 0.025f);
+    }
+
+    /// Whether a ray meeting triangle `tri` at q passes through glass: a window pane or the
+    /// pane of a glass door, not their frames.
+    bool through_glass(std::uint32_t tri, const Eigen::Vector3f& q, const PhotoOptions& o) const {
+        const int polygon = polygon_of_triangle_[tri];
+        if (surface_[tri] == Surface::window)
+            return !window_frame(polygon, q);
+        return surface_[tri] == Surface::door && glass_door(polygon, o) &&
+               !glass_door_frame(polygon, q);
+    }
+
     static Eigen::Vector3d wall_axis(const Eigen::Vector3d& normal) {
         const Eigen::Vector3d h = Eigen::Vector3d::UnitZ().cross(normal);
         return h.norm() > 1e-6 ? Eigen::Vector3d(h.normalized()) : Eigen::Vector3d::UnitX();
@@ -534,20 +587,25 @@ class PhotoRenderer {
         return float(wall_axis(n.cast<double>()).dot(p.cast<double>()));
     }
 
+    /// Horizontal coordinate of p along polygon `polygon` (metres): the axis its hole rectangles
+    /// are recorded in (prepare_holes), whichever side the polygon is seen from.
+    float along_polygon(int polygon, const Eigen::Vector3f& p) const {
+        return float(
+            wall_axis(scene_->polygons[std::size_t(polygon)].normal).dot(p.cast<double>()));
+    }
+
     /// Distance (metres, in the wall plane) from p to the nearest door/window rectangle of the
     /// polygon, negative inside it; sets `door` for the nearest.
-    float hole_distance(int polygon, const Eigen::Vector3f& p, const Eigen::Vector3f& n, bool& door,
+    float hole_distance(int polygon, const Eigen::Vector3f& p, bool& door,
                         const HoleRect*& nearest) const {
         float best = 1e30f;
         nearest = nullptr;
         if (polygon < 0)
             return best;
-        const Eigen::Vector3d axis = wall_axis(n.cast<double>());
-        const float s = float(axis.dot(p.cast<double>()));
+        const float s = along_polygon(polygon, p);
         for (const HoleRect& h : holes_[std::size_t(polygon)]) {
-            // Signed distance to the rectangle, with either orientation of the axis.
-            const float hs0 = std::min(h.s0, h.s1), hs1 = std::max(h.s0, h.s1);
-            const float ds = std::max(hs0 - s, s - hs1), dz = std::max(h.z0 - p.z(), p.z() - h.z1);
+            const float ds = std::max(h.s0 - s, s - h.s1),
+                        dz = std::max(h.z0 - p.z(), p.z() - h.z1);
             const float d = (ds > 0 || dz > 0) ? std::sqrt(std::max(ds, 0.0f) * std::max(ds, 0.0f) +
                                                            std::max(dz, 0.0f) * std::max(dz, 0.0f))
                                                : std::max(ds, dz);
@@ -560,13 +618,13 @@ class PhotoRenderer {
         return best;
     }
 
-    /// Whether point p of window polygon `polygon` (normal n) is frame or mullion, not glass.
-    bool window_frame(int polygon, const Eigen::Vector3f& p, const Eigen::Vector3f& n) const {
+    /// Whether point p of window polygon `polygon` is frame or mullion, not glass.
+    bool window_frame(int polygon, const Eigen::Vector3f& p) const {
         bool door = false;
         const HoleRect* near = nullptr;
-        bool frame = hole_distance(polygon, p, n, door, near) > -0.05f;
+        bool frame = hole_distance(polygon, p, door, near) > -0.05f;
         if (near) {
-            const float s = wall_coordinate(n, p);
+            const float s = along_polygon(polygon, p);
             const float sm = 0.5f * (near->s0 + near->s1), zm = 0.5f * (near->z0 + near->z1);
             frame |= std::abs(s - sm) < 0.025f || std::abs(p.z() - zm) < 0.02f;
         }
@@ -592,17 +650,16 @@ class PhotoRenderer {
     }
 
     /// Whether the sun reaches p_off along `to_sun`: the ray leaves the model, crossing at most
-    /// two window panes (their glass, not their frames) and nothing else.
-    bool sunlit(const Eigen::Vector3f& p_off, const Eigen::Vector3f& to_sun, const Bvh& bvh) const {
+    /// two panes of glass (windows or glass doors, not their frames) and nothing else.
+    bool sunlit(const Eigen::Vector3f& p_off, const Eigen::Vector3f& to_sun,
+                const PhotoOptions& o) const {
         Eigen::Vector3f from = p_off;
         for (int pane = 0; pane <= 2; ++pane) {
-            const Hit h = bvh.intersect({from, to_sun, 0.0f, 1e30f});
+            const Hit h = home_bvh(o).intersect({from, to_sun, 0.0f, 1e30f});
             if (!h.valid())
                 return true;
-            if (surface_[h.triangle] != Surface::window)
-                return false;
             const Eigen::Vector3f q = from + h.distance * to_sun;
-            if (window_frame(polygon_of_triangle_[h.triangle], q, triangle_normal(h.triangle)))
+            if (!through_glass(h.triangle, q, o))
                 return false;
             from = q + 1e-3f * to_sun;
         }
@@ -621,10 +678,10 @@ class PhotoRenderer {
         return (pos[t[1]] - pos[t[0]]).cross(pos[t[2]] - pos[t[0]]).normalized();
     }
 
-    /// Linear radiance arriving along one camera ray.
+    /// Linear radiance arriving along one camera ray (`depth`: glass doors it passed through).
     Eigen::Vector3f shade(const Eigen::Vector3f& origin, const Eigen::Vector3f& dir, const Hit& hit,
-                          std::size_t pixel, const Eigen::Vector3f& to_sun,
-                          const PhotoOptions& o) const {
+                          std::size_t pixel, const Eigen::Vector3f& to_sun, const PhotoOptions& o,
+                          int depth = 0) const {
         if (!hit.valid())
             return detail::exterior_radiance(dir, 5);
         const std::uint32_t tri = hit.triangle;
@@ -645,19 +702,30 @@ class PhotoRenderer {
         const HoleRect* near = nullptr;
         if (surf == Surface::wall && room >= 0 && p.z() < floor_z_[std::size_t(room)] + 0.09f) {
             alb = Eigen::Vector3f(0.85f, 0.84f, 0.8f);
+        } else if (surf == Surface::door && glass_door(polygon, o)) {
+            if (!glass_door_frame(polygon, p)) { // glass: what lies behind, a little darker
+                if (depth >= max_glass_depth)
+                    return Eigen::Vector3f::Constant(0.05f);
+                const Eigen::Vector3f q = p + 1e-3f * dir;
+                const Hit behind = home_bvh(o).intersect({q, dir, 0.0f, 1e30f});
+                return 0.85f * shade(q, dir, behind, pixel, to_sun, o, depth + 1) +
+                       Eigen::Vector3f::Constant(0.02f);
+            }
+            alb = Eigen::Vector3f::Constant(
+                hash01(door_id_[std::size_t(polygon)], 0x91a57) < 0.5f ? 0.06f : 0.9f);
         } else if (surf == Surface::wall || surf == Surface::door) {
-            const float d = hole_distance(polygon, p, n, door, near);
+            const float d = hole_distance(polygon, p, door, near);
             if ((surf == Surface::wall && d > 0 && d < 0.06f) ||
                 (surf == Surface::door && d > -0.05f))
                 alb = Eigen::Vector3f(0.9f, 0.88f, 0.84f) * (surf == Surface::door ? 0.92f : 1.0f);
             if (surf == Surface::door && near) { // a handle 0.12 m from one side, 1 m high
-                const float s = float(wall_axis(n.cast<double>()).dot(p.cast<double>()));
+                const float s = along_polygon(polygon, p);
                 const float hs = std::max(near->s0, near->s1) - 0.12f;
                 if (std::abs(p.z() - (near->z0 + 1.0f)) < 0.025f && std::abs(s - hs) < 0.06f)
                     alb = Eigen::Vector3f(0.2f, 0.2f, 0.22f);
             }
         } else if (surf == Surface::window) {
-            if (!window_frame(polygon, p, n)) // glass: the bright exterior, slightly tinted
+            if (!window_frame(polygon, p)) // glass: the bright exterior, slightly tinted
                 return detail::exterior_radiance(dir, 5) * 0.9f;
             alb = Eigen::Vector3f(0.92f, 0.92f, 0.9f);
         }
@@ -680,7 +748,7 @@ class PhotoRenderer {
         light /= float(o.light_samples);
         if (o.sun > 0.0f) {
             const float cosine = n.dot(to_sun);
-            if (cosine > 0.0f && sunlit(p_off, to_sun, home_bvh(o)))
+            if (cosine > 0.0f && sunlit(p_off, to_sun, o))
                 light += Eigen::Vector3f(1.0f, 0.96f, 0.88f) * (o.sun * cosine);
         }
         return lin.cwiseProduct(light);
@@ -768,6 +836,7 @@ class PhotoRenderer {
     std::vector<std::vector<WindowLight>> windows_;
     std::vector<float> floor_z_, ceiling_z_;
     std::vector<std::vector<HoleRect>> holes_;
+    std::vector<std::uint64_t> door_id_; ///< per polygon: its door (prepare_doors)
     std::vector<Bvh> room_occluders_furnished_, room_occluders_empty_;
     std::vector<detail::Texture> tex_;
     std::vector<std::uint64_t> tex_seed_;
