@@ -79,19 +79,38 @@ PyLocalizer make_localizer(const std::filesystem::path& model,
                            const std::optional<std::filesystem::path>& scene,
                            const std::optional<std::filesystem::path>& cache,
                            const std::string& grid, std::optional<double> grid_step,
-                           std::optional<double> height, bool load_scene, int threads) {
+                           std::optional<double> height,
+                           const std::optional<std::vector<std::vector<double>>>& positions,
+                           bool load_scene, int threads) {
     if (scene.has_value() == cache.has_value())
         throw py::value_error("Localizer: give exactly one of scene= or cache=");
     if (threads < 0)
         throw py::value_error("threads: expected >= 0 (0: the default thread count), got " +
                               std::to_string(threads));
-    if (cache && (grid != "global" || grid_step || height))
-        throw py::value_error("grid, grid_step and height set how references are prepared; a "
-                              "cache holds references prepared with its own grid");
+    if (cache && (grid != "global" || grid_step || height || positions))
+        throw py::value_error("grid, grid_step, height and positions set how references are "
+                              "prepared; a cache holds references prepared with its own grid");
+    if (positions && (grid != "global" || grid_step || height))
+        throw py::value_error("positions: the references go where they are listed; grid, "
+                              "grid_step and height are for a lattice");
+    std::optional<localize::ListedGrid> listed;
+    if (positions) {
+        listed.emplace();
+        for (std::size_t i = 0; i < positions->size(); ++i) {
+            const auto& p = (*positions)[i];
+            if (p.size() != 3)
+                throw py::value_error("positions[" + std::to_string(i) +
+                                      "]: expected (x, y, z) in metres, got " +
+                                      std::to_string(p.size()) + " values");
+            listed->positions.push_back({{p[0], p[1], p[2]}, -1});
+        }
+    }
     py::gil_scoped_release nogil;
     set_thread_count(threads);
     if (cache)
         return {localize::BuildingLocalizer::from_cache(model, *cache, load_scene), threads};
+    if (listed)
+        return {localize::BuildingLocalizer::from_scene(model, *scene, *listed), threads};
     const localize::GridSpec spec = localize::apply_overrides(
         localize::reference_grid, {localize::parse_grid_scheme(grid), grid_step, height, {}});
     return {localize::BuildingLocalizer::from_scene(model, *scene, spec), threads};
@@ -139,7 +158,8 @@ PYBIND11_MODULE(_core, m) {
         .def(py::init(&make_localizer), py::arg("model"), py::kw_only(),
              py::arg("scene") = py::none(), py::arg("cache") = py::none(),
              py::arg("grid") = "global", py::arg("grid_step") = py::none(),
-             py::arg("height") = py::none(), py::arg("load_scene") = true, py::arg("threads") = 0)
+             py::arg("height") = py::none(), py::arg("positions") = py::none(),
+             py::arg("load_scene") = true, py::arg("threads") = 0)
         .def(
             "localize",
             [](PyLocalizer& self, const py::array& image, double fov_deg, std::optional<int> top,

@@ -87,6 +87,34 @@ def test_cache_equals_scene(home, from_scene):
         bare.localize(image, 90.0)
 
 
+def test_listed_positions(home):
+    """References where the caller lists them (a ListedGrid): here the home's capture points,
+    in either order."""
+    points = [[float(v) / 1000 for v in cam.read_text().split()]
+              for cam in sorted(home["scene"].glob("2D_rendering/*/panorama/camera_xyz.txt"))]
+    assert len(points) >= 2
+    image = spvloc.read_image(str(home["query"]))
+    listed = spvloc.Localizer(MODEL, scene=home["scene"], positions=points, threads=1)
+    backwards = spvloc.Localizer(MODEL, scene=home["scene"], positions=points[::-1], threads=1)
+    assert listed.references == backwards.references == len(points)
+    a = listed.localize(image, 90.0, protocol="paper", top=len(points))
+    b = backwards.localize(image, 90.0, protocol="paper", top=len(points))
+    assert sorted(c["reference_index"] for c in a["candidates"]) == list(range(len(points)))
+    n = len(points) - 1
+    assert [(n - c["reference_index"], c["score"]) for c in b["candidates"]] == \
+        [(c["reference_index"], c["score"]) for c in a["candidates"]]
+    with pytest.raises(ValueError, match=r"positions\[1\]: expected \(x, y, z\)"):
+        spvloc.Localizer(MODEL, scene=home["scene"], positions=[points[0], points[0][:2]])
+    with pytest.raises(spvloc.Error, match=r"listed grid: position 1 at \(1000.0+, .*any room"):
+        spvloc.Localizer(MODEL, scene=home["scene"], positions=[points[0], [1000.0, 0.0, 1.4]])
+    with pytest.raises(spvloc.Error, match="listed grid: no position given"):
+        spvloc.Localizer(MODEL, scene=home["scene"], positions=[])
+    with pytest.raises(ValueError, match="grid, grid_step and height are for a lattice"):
+        spvloc.Localizer(MODEL, scene=home["scene"], positions=points, grid_step=2.0)
+    with pytest.raises(ValueError, match="a cache holds references prepared with its own grid"):
+        spvloc.Localizer(MODEL, cache=home["cache"], positions=points)
+
+
 def test_panorama_equals_cli(home, from_scene):
     pano = spvloc.read_image(str(home["pano"]))
     ours = from_scene.localize_panorama(pano, views=4)

@@ -155,6 +155,10 @@ TEST_SUITE("localize") {
         REQUIRE(pts.size() == 2);
         CHECK(pts[1].position_m == Eigen::Vector3d(5.5, 2.0, 1.2));
         CHECK(pts[1].room == 1);
+        // Room -1: the room whose floor contains the position.
+        const auto found = localize::ListedGrid{{{{5.5, 2.0, 1.2}, -1}, {{1.0, 1.0, 1.4}, -1}}};
+        CHECK(found.points(s)[0].room == 1);
+        CHECK(found.points(s)[1].room == 0);
         CHECK(listed.spec().scheme == GridScheme::listed);
         CHECK(localize::grid_scheme_name(GridScheme::listed) == "listed");
         struct Bad {
@@ -167,6 +171,8 @@ TEST_SUITE("localize") {
                  Bad{{{1.0, 1.0, -0.5}, 0}, "is not between the floor"},
                  Bad{{{1.0, 1.0, 9.0}, 0}, "is not between the floor"},
                  Bad{{{std::nan(""), 1.0, 1.4}, 0}, "not on the floor"},
+                 Bad{{{9.0, 1.0, 1.4}, -1}, "position 0 at (9.0"}, // outside every room
+                 Bad{{{9.0, 1.0, 1.4}, -1}, "is not on the floor of any room"},
              }) {
             CAPTURE(bad.message);
             CHECK_THROWS_WITH_AS((void)localize::ListedGrid{{bad.point}}.points(s),

@@ -352,8 +352,9 @@ inline void check_grid_point(const scene::Scene& scene, const GridPoint& p,
         return what + " at (" + std::to_string(x.x()) + ", " + std::to_string(x.y()) + ", " +
                std::to_string(x.z()) + ") m";
     };
-    if (!x.allFinite() || p.room < 0 || p.room >= int(scene.rooms.size()) ||
-        !scene::room_contains(scene, p.room, x.x(), x.y()))
+    if (!x.allFinite() || p.room < 0)
+        throw config_error(at() + " is not on the floor of any room of the scene");
+    if (p.room >= int(scene.rooms.size()) || !scene::room_contains(scene, p.room, x.x(), x.y()))
         throw config_error(at() + " is not on the floor of its room " + std::to_string(p.room) +
                            " of the scene");
     const auto [floor_z, ceiling_z] = detail::floor_to_ceiling(scene, p.room);
@@ -364,17 +365,22 @@ inline void check_grid_point(const scene::Scene& scene, const GridPoint& p,
 }
 
 /// A user-supplied grid: the positions the caller lists (surveyed spots, the places a robot can
-/// reach), each with its room, checked against the scene (check_grid_point). Recorded as the
-/// scheme "listed".
+/// reach), each with its room (or -1: the room whose floor contains it), checked against the
+/// scene (check_grid_point). Recorded as the scheme "listed".
 struct ListedGrid {
     std::vector<GridPoint> positions;
 
     [[nodiscard]] std::vector<GridPoint> points(const scene::Scene& scene) const {
         if (positions.empty())
             throw config_error("listed grid: no position given");
-        for (std::size_t i = 0; i < positions.size(); ++i)
-            check_grid_point(scene, positions[i], "listed grid: position " + std::to_string(i));
-        return positions;
+        std::vector<GridPoint> points = positions;
+        for (std::size_t i = 0; i < points.size(); ++i) {
+            GridPoint& p = points[i];
+            if (p.room < 0 && p.position_m.allFinite())
+                p.room = scene::room_at(scene, p.position_m.x(), p.position_m.y());
+            check_grid_point(scene, p, "listed grid: position " + std::to_string(i));
+        }
+        return points;
     }
     [[nodiscard]] static constexpr GridSpec spec() noexcept {
         return {GridScheme::listed, 0, 0, 0};
