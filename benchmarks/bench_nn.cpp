@@ -3,13 +3,17 @@
 /// python/tools/make_parity.py) and prints one `name ms` line per stage, median of the runs:
 /// the query encoder, one panorama, one (query, panorama) pair, P cached pairs, the pose branch
 /// on the top 3. benchmarks/compare_torch.sh runs PyTorch on the same files and compares.
+/// `--precision bf16` runs the network's convolutions with bf16 operands (tensor::GemmPrecision)
+/// and also prints the largest deviation of each output from the fp32 network's.
 ///
-/// spvloc_bench_nn CONFIG WEIGHTS IO [--panos P] [--reps N]
+/// spvloc_bench_nn CONFIG WEIGHTS IO [--panos P] [--reps N] [--precision fp32|bf16]
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <functional>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -42,9 +46,21 @@ tensor::View4<const float> view_of(const io::SafeTensors& st, const char* name) 
             {int(w->shape[0]), int(w->shape[1]), int(w->shape[2]), int(w->shape[3])}};
 }
 
+/// Largest |a − b| over the largest |b|: how far bf16 outputs lie from fp32 ones.
+double relative_deviation(std::span<const float> a, std::span<const float> b) {
+    double diff = 0, size = 1e-30;
+    for (std::size_t i = 0; i < a.size(); ++i) {
+        diff = std::max(diff, double(std::abs(a[i] - b[i])));
+        size = std::max(size, double(std::abs(b[i])));
+    }
+    return diff / size;
+}
+
 template <class Config>
-void run(const io::SafeTensors& weights, const io::SafeTensors& io, int panos, int reps) {
+void run(const io::SafeTensors& weights, const io::SafeTensors& io, int panos, int reps,
+         tensor::GemmPrecision precision) {
     nn::SpvlocNetwork<Config> net(weights, 8);
+    net.set_precision(precision);
     const auto query = view_of(io, "query");
     const auto pano = view_of(io, "pano").batch(0, 1);
     nn::QueryFeatures q;
@@ -68,28 +84,48 @@ void run(const io::SafeTensors& weights, const io::SafeTensors& io, int panos, i
                     net.pose(ru, 1.2f, pose);
                 }));
     std::printf("workspace_mib %.1f\n", double(net.workspace_floats()) * 4 / (1 << 20));
+    if (precision == tensor::GemmPrecision::fp32)
+        return;
+    nn::SpvlocNetwork<Config> exact(weights, 8);
+    nn::QueryFeatures eq;
+    tensor::Tensor<float> eone;
+    std::vector<float> escores(scores.size());
+    exact.encode_query(query, eq);
+    exact.encode_panoramas(pano, eone);
+    exact.score(eq, feats.view(), escores, &terms);
+    std::printf("bf16_deviation query %.2e pano %.2e scores %.2e (largest |bf16 - fp32| over the "
+                "largest |fp32|)\n",
+                relative_deviation(q.f_hat.span(), eq.f_hat.span()),
+                relative_deviation(one.span(), eone.span()), relative_deviation(scores, escores));
 }
 
 } // namespace
 
 int main(int argc, char** argv) {
     if (argc < 4) {
-        std::fprintf(stderr, "usage: %s CONFIG WEIGHTS IO [--panos P] [--reps N]  (CONFIG: %s)\n",
+        std::fprintf(stderr,
+                     "usage: %s CONFIG WEIGHTS IO [--panos P] [--reps N] [--precision fp32|bf16]  "
+                     "(CONFIG: %s)\n",
                      argv[0], nn::shipped_config_names().c_str());
         return 2;
     }
     int panos = 40, reps = 5;
+    auto precision = tensor::GemmPrecision::fp32;
     for (int i = 4; i + 1 < argc; i += 2) {
         if (!std::strcmp(argv[i], "--panos"))
             panos = std::atoi(argv[i + 1]);
         else if (!std::strcmp(argv[i], "--reps"))
             reps = std::atoi(argv[i + 1]);
+        else if (!std::strcmp(argv[i], "--precision") && !std::strcmp(argv[i + 1], "bf16"))
+            precision = tensor::GemmPrecision::bf16;
     }
     try {
         const std::string config = argv[1];
         const io::SafeTensors weights(argv[2]), io(argv[3]);
-        std::printf("threads %d\n", thread_count());
-        nn::dispatch(config, [&]<class Config>() { run<Config>(weights, io, panos, reps); });
+        std::printf("threads %d\nprecision %s\n", thread_count(),
+                    tensor::gemm_precision_name(precision));
+        nn::dispatch(config,
+                     [&]<class Config>() { run<Config>(weights, io, panos, reps, precision); });
     } catch (const std::exception& e) {
         std::fprintf(stderr, "error: %s\n", e.what());
         return 1;

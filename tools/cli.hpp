@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <functional>
 #include <map>
@@ -18,6 +19,7 @@
 #include <spvloc/core/error.hpp>
 #include <spvloc/core/parallel.hpp>
 #include <spvloc/scene/s3d.hpp>
+#include <spvloc/tensor/gemm.hpp>
 
 namespace spvloc::cli {
 
@@ -163,6 +165,23 @@ inline void apply_threads(const Args& args) {
     spvloc::set_thread_count(int(n));
 }
 
+/// `--precision fp32|bf16` (default fp32): how the network's convolutions multiply
+/// (tensor::GemmPrecision). bf16 without its kernel in this build says so on stderr and
+/// computes fp32.
+[[nodiscard]] inline tensor::GemmPrecision precision_from_args(const Args& args) {
+    const std::string p = args.str("precision", "fp32");
+    if (p == "fp32")
+        return tensor::GemmPrecision::fp32;
+    if (p != "bf16")
+        throw usage_error("--precision must be fp32 or bf16, got '" + p + "'");
+    if (!tensor::bf16_gemm_available) {
+        std::fprintf(stderr, "note: --precision bf16 needs AVX512-BF16, which this build lacks; "
+                             "computing in fp32\n");
+        return tensor::GemmPrecision::fp32;
+    }
+    return tensor::GemmPrecision::bf16;
+}
+
 /// The files a scene argument (a folder or its annotation_3d.json) is read from.
 [[nodiscard]] inline std::vector<std::filesystem::path> scene_inputs(const std::string& scene) {
     const scene::SceneFiles f = scene::scene_files(scene);
@@ -206,10 +225,12 @@ joined(std::initializer_list<std::vector<OptionHelp>> parts) {
     return out;
 }
 
-/// Options shared by several subcommands.
-inline const std::vector<OptionHelp> threads_help{
+/// Options shared by the commands that run the network: its threads and precision.
+inline const std::vector<OptionHelp> compute_help{
     {"--threads N", "worker threads of the network and the renderer (default: OMP_NUM_THREADS, "
-                    "else the CPUs this process may use)"}};
+                    "else the CPUs this process may use)"},
+    {"--precision P", "fp32 (default) or bf16: the convolutions' operands rounded to bfloat16, "
+                      "fp32 accumulation (faster on CPUs with AVX512-BF16; fp32 without)"}};
 
 /// A subcommand: its usage line, the switches that take no value, its body (returns the exit
 /// code), and what each of its options does (printed by `--help`).

@@ -81,7 +81,7 @@ PyLocalizer make_localizer(const std::filesystem::path& model,
                            const std::string& grid, std::optional<double> grid_step,
                            std::optional<double> height,
                            const std::optional<std::vector<std::vector<double>>>& positions,
-                           bool load_scene, int threads) {
+                           bool load_scene, int threads, const std::string& precision_name) {
     if (scene.has_value() == cache.has_value())
         throw py::value_error("Localizer: give exactly one of scene= or cache=");
     if (threads < 0)
@@ -93,6 +93,12 @@ PyLocalizer make_localizer(const std::filesystem::path& model,
     if (positions && (grid != "global" || grid_step || height))
         throw py::value_error("positions: the references go where they are listed; grid, "
                               "grid_step and height are for a lattice");
+    if (precision_name != "fp32" && precision_name != "bf16")
+        throw py::value_error("precision: expected 'fp32' or 'bf16', got '" + precision_name + "'");
+    // bf16 without its kernel in this build computes fp32 (Localizer.precision says which).
+    const auto precision = precision_name == "bf16" && tensor::bf16_gemm_available
+                               ? tensor::GemmPrecision::bf16
+                               : tensor::GemmPrecision::fp32;
     std::optional<localize::ListedGrid> listed;
     if (positions) {
         listed.emplace();
@@ -108,12 +114,14 @@ PyLocalizer make_localizer(const std::filesystem::path& model,
     py::gil_scoped_release nogil;
     set_thread_count(threads);
     if (cache)
-        return {localize::BuildingLocalizer::from_cache(model, *cache, load_scene), threads};
+        return {localize::BuildingLocalizer::from_cache(model, *cache, load_scene, precision),
+                threads};
     if (listed)
-        return {localize::BuildingLocalizer::from_scene(model, *scene, *listed), threads};
+        return {localize::BuildingLocalizer::from_scene(model, *scene, *listed, {}, precision),
+                threads};
     const localize::GridSpec spec = localize::apply_overrides(
         localize::reference_grid, {localize::parse_grid_scheme(grid), grid_step, height, {}});
-    return {localize::BuildingLocalizer::from_scene(model, *scene, spec), threads};
+    return {localize::BuildingLocalizer::from_scene(model, *scene, spec, {}, precision), threads};
 }
 
 } // namespace
@@ -159,7 +167,7 @@ PYBIND11_MODULE(_core, m) {
              py::arg("scene") = py::none(), py::arg("cache") = py::none(),
              py::arg("grid") = "global", py::arg("grid_step") = py::none(),
              py::arg("height") = py::none(), py::arg("positions") = py::none(),
-             py::arg("load_scene") = true, py::arg("threads") = 0)
+             py::arg("load_scene") = true, py::arg("threads") = 0, py::arg("precision") = "fp32")
         .def(
             "localize",
             [](PyLocalizer& self, const py::array& image, double fov_deg, std::optional<int> top,
@@ -219,5 +227,8 @@ PYBIND11_MODULE(_core, m) {
         .def_property_readonly(
             "has_scene", [](const PyLocalizer& self) { return self.localizer.scene() != nullptr; })
         .def_property_readonly("prepare_ms",
-                               [](const PyLocalizer& self) { return self.localizer.prepare_ms(); });
+                               [](const PyLocalizer& self) { return self.localizer.prepare_ms(); })
+        .def_property_readonly("precision", [](const PyLocalizer& self) {
+            return tensor::gemm_precision_name(self.localizer.precision());
+        });
 }

@@ -115,6 +115,21 @@ def test_listed_positions(home):
         spvloc.Localizer(MODEL, cache=home["cache"], positions=points)
 
 
+def test_bf16_precision(home, from_scene):
+    """precision="bf16": the convolutions in bf16 (fp32 where the build lacks the kernel); the
+    same references, scores within bf16 rounding of fp32's."""
+    image = spvloc.read_image(str(home["query"]))
+    bf16 = spvloc.Localizer(MODEL, scene=home["scene"], threads=1, precision="bf16")
+    assert from_scene.precision == "fp32" and bf16.precision in ("bf16", "fp32")
+    assert bf16.references == from_scene.references
+    a = bf16.localize(image, 90.0, protocol="paper", top=from_scene.references)
+    b = from_scene.localize(image, 90.0, protocol="paper", top=from_scene.references)
+    scores = {c["reference_index"]: c["score"] for c in b["candidates"]}
+    assert all(abs(c["score"] - scores[c["reference_index"]]) < 0.05 for c in a["candidates"])
+    with pytest.raises(ValueError, match="precision: expected 'fp32' or 'bf16', got 'fp16'"):
+        spvloc.Localizer(MODEL, scene=home["scene"], precision="fp16")
+
+
 def test_panorama_equals_cli(home, from_scene):
     pano = spvloc.read_image(str(home["pano"]))
     ours = from_scene.localize_panorama(pano, views=4)

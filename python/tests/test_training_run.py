@@ -277,7 +277,7 @@ def test_trained_export_runs_identically_in_the_cpp_runtime(tmp_path):
     meta = dict(export_mod.architecture_metadata(loaded.config), panos="2")
     safetensors_io.save_file(stages, str(tmp_path / "mini_io.safetensors"), meta)
     env = dict(os.environ, SPVLOC_PARITY_DIR=str(tmp_path))
-    r = subprocess.run([exe, "-tc=*mini network*"], env=env, capture_output=True, text=True,
+    r = subprocess.run([exe, "-tc=*mini network matches*"], env=env, capture_output=True, text=True,
                        timeout=300)
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-2000:]
     assert "1 passed" in r.stdout

@@ -43,16 +43,19 @@ inline tensor::View4<const float> as_view(const tensor::WeightView& w) {
     return {w.data.data(), {d[0], d[1], d[2], d[3]}};
 }
 
-/// Runs every stage of configuration `Config` and compares it with the reference.
-template <class Config> void run_parity() {
+/// Runs every stage of configuration `Config` in `precision` and compares it with the
+/// reference, each stage within `tolerance` (relative L2). Returns the largest stage error.
+template <class Config>
+double run_parity(tensor::GemmPrecision precision = tensor::GemmPrecision::fp32,
+                  double tolerance = 1e-4) {
     const char* dir = std::getenv("SPVLOC_PARITY_DIR");
     REQUIRE_MESSAGE(dir != nullptr, "SPVLOC_PARITY_DIR is not set (run through ctest)");
-    const std::string name(Config::name);
+    const std::string config(Config::name);
     const auto base = std::filesystem::path(dir);
-    REQUIRE_MESSAGE(std::filesystem::exists(base / (name + ".safetensors")),
-                    "missing parity weights " << (base / (name + ".safetensors")).string());
-    const io::SafeTensors weights(base / (name + ".safetensors"));
-    const io::SafeTensors ref(base / (name + "_io.safetensors"));
+    REQUIRE_MESSAGE(std::filesystem::exists(base / (config + ".safetensors")),
+                    "missing parity weights " << (base / (config + ".safetensors")).string());
+    const io::SafeTensors weights(base / (config + ".safetensors"));
+    const io::SafeTensors ref(base / (config + "_io.safetensors"));
     auto get = [&](const std::string& key) {
         const auto t = ref.find(key);
         REQUIRE_MESSAGE(t.has_value(), "reference stage '" << key << "' is missing");
@@ -60,30 +63,38 @@ template <class Config> void run_parity() {
     };
 
     nn::SpvlocNetwork<Config> net(weights, 4);
+    net.set_precision(precision);
+    const std::string name =
+        std::string(Config::name) + " " + tensor::gemm_precision_name(precision);
+    double worst = 0;
+    const auto check = [&](const std::string& stage, std::span<const float> ours,
+                           const tensor::WeightView& reference) {
+        worst = std::max(worst, check_stage(name, stage, ours, reference, tolerance));
+    };
     nn::QueryFeatures q;
     net.encode_query(as_view(get("query")), q);
-    check_stage(name, "x1", q.x1.span(), get("x1"));
-    check_stage(name, "x2", q.x2.span(), get("x2"));
-    check_stage(name, "F", q.F.span(), get("F"));
-    check_stage(name, "f_hat", q.f_hat.span(), get("f_hat"));
-    check_stage(name, "f_tilde", q.f_tilde.span(), get("f_tilde"));
+    check("x1", q.x1.span(), get("x1"));
+    check("x2", q.x2.span(), get("x2"));
+    check("F", q.F.span(), get("F"));
+    check("f_hat", q.f_hat.span(), get("f_hat"));
+    check("f_tilde", q.f_tilde.span(), get("f_tilde"));
 
     tensor::Tensor<float> e, layout;
     net.embed(q, e);
-    check_stage(name, "E", e.span(), get("E"));
+    check("E", e.span(), get("E"));
     net.decode_layout(e, layout);
-    check_stage(name, "layout", layout.span(), get("layout"));
+    check("layout", layout.span(), get("layout"));
 
     tensor::Tensor<float> feats;
     net.encode_panoramas(as_view(get("pano")), feats);
-    check_stage(name, "pano_feat", feats.span(), get("pano_feat"));
+    check("pano_feat", feats.span(), get("pano_feat"));
 
     // Later stages start from the reference's inputs so that each stage is judged on its own.
     tensor::Tensor<float> corr, r_star, r_star_up;
     net.correlate(q, as_view(get("pano_feat")), &corr, r_star, r_star_up);
-    check_stage(name, "corr", corr.span(), get("corr"));
-    check_stage(name, "r_star", r_star.span(), get("r_star"));
-    check_stage(name, "r_star_up", r_star_up.span(), get("r_star_up"));
+    check("corr", corr.span(), get("corr"));
+    check("r_star", r_star.span(), get("r_star"));
+    check("r_star_up", r_star_up.span(), get("r_star_up"));
 
     tensor::Tensor<float> ref_r_star(as_view(get("r_star")).shape);
     std::copy_n(get("r_star").data.data(), ref_r_star.size(), ref_r_star.data());
@@ -92,30 +103,31 @@ template <class Config> void run_parity() {
 
     tensor::Tensor<float, 3> cls, reg, boxes;
     net.heads(ref_r_up, cls, reg);
-    check_stage(name, "cls", cls.span(), get("cls"));
-    check_stage(name, "reg", reg.span(), get("reg"));
+    check("cls", cls.span(), get("cls"));
+    check("reg", reg.span(), get("reg"));
     net.decode_boxes(reg, boxes);
-    check_stage(name, "boxes", boxes.span(), get("boxes"));
+    check("boxes", boxes.span(), get("boxes"));
 
     std::vector<float> scores(std::size_t(feats.shape4().n));
     net.score(q, as_view(get("pano_feat")), scores);
-    check_stage(name, "score", scores, get("score"));
+    check("score", scores, get("score"));
     // The cached path (r3's panorama part precomputed) gives the same scores.
     tensor::Tensor<float> terms;
     net.pair_terms(as_view(get("pano_feat")), terms);
     net.score(q, as_view(get("pano_feat")), scores, &terms);
-    check_stage(name, "score (cached pair terms)", scores, get("score"));
+    check("score (cached pair terms)", scores, get("score"));
 
     tensor::Tensor<float> mask;
     net.mask(ref_r_star, mask);
-    check_stage(name, "mask", mask.span(), get("mask"));
+    check("mask", mask.span(), get("mask"));
 
     nn::PoseOutputs pose;
     net.pose(ref_r_up, get("fov").data[0], pose);
-    check_stage(name, "pose_feat", pose.pose_feat.span(), get("pose_feat"));
-    check_stage(name, "pose_in", pose.pose_in.span(), get("pose_in"));
-    check_stage(name, "delta_t", pose.delta_t.span(), get("delta_t"));
-    check_stage(name, "log_q", pose.log_q.span(), get("log_q"));
+    check("pose_feat", pose.pose_feat.span(), get("pose_feat"));
+    check("pose_in", pose.pose_in.span(), get("pose_in"));
+    check("delta_t", pose.delta_t.span(), get("delta_t"));
+    check("log_q", pose.log_q.span(), get("log_q"));
+    return worst;
 }
 
 } // namespace spvloc::testing

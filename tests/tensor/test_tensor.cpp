@@ -1,5 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
+#include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <vector>
 
 #include <doctest/doctest.h>
@@ -102,5 +104,98 @@ TEST_SUITE("tensor") {
         spvloc::tensor::detail::gemm_eigen(m, 0, n, k, a.data(), k, virt, eigen.data(), n, false);
         CHECK(got == want);
         CHECK(eigen == want);
+    }
+
+    TEST_CASE("tensor/gemm: bf16 rounds both operands to bfloat16 and accumulates in fp32") {
+        using spvloc::tensor::GemmPrecision;
+        const auto bf16 = [](float x) { // round to nearest even, as the kernel
+            std::uint32_t u = 0;
+            std::memcpy(&u, &x, sizeof u);
+            u = (u + 0x7fffu + ((u >> 16) & 1u)) & 0xffff0000u;
+            float r = 0;
+            std::memcpy(&r, &u, sizeof r);
+            return r;
+        };
+        CHECK(bf16(1.0f + 1.0f / 256) == 1.0f);              // a tie goes to the even 1.0
+        CHECK(bf16(1.0f + 3.0f / 256) == 1.0f + 4.0f / 256); // and here to the even above
+        struct Case {
+            int m, n, k;
+        };
+        // Odd k (a zero half pair), tiles and cache blocks straddled, as the fp32 test.
+        const Case cases[] = {{6, 64, 16},    {7, 65, 17},     {13, 700, 257},
+                              {250, 63, 300}, {245, 3100, 33}, {64, 130, 520}};
+        const int threads_before = spvloc::thread_count();
+        for (const int threads : {1, 2})
+            for (const auto& [m, n, k] : cases)
+                for (const bool accumulate : {false, true}) {
+                    spvloc::set_thread_count(threads);
+                    const std::int64_t lda = k + 3, ldb = n + 5, ldc = n + 2;
+                    std::vector<float> a(std::size_t(m * lda)), b(std::size_t(k * ldb)),
+                        c(std::size_t(m * ldc), 1.f), fp32 = c;
+                    for (std::size_t i = 0; i < a.size(); ++i)
+                        a[i] = std::sin(0.37f * float(i)); // not representable in bf16
+                    for (std::size_t i = 0; i < b.size(); ++i)
+                        b[i] = std::cos(0.11f * float(i)) * 3.0f;
+                    spvloc::tensor::gemm(m, n, k, a.data(), lda, b.data(), ldb, c.data(), ldc,
+                                         accumulate, GemmPrecision::bf16);
+                    spvloc::tensor::gemm(m, n, k, a.data(), lda, b.data(), ldb, fp32.data(), ldc,
+                                         accumulate);
+                    int wrong = 0, rounded = 0;
+                    for (int i = 0; i < m; ++i)
+                        for (int j = 0; j < ldc; ++j) {
+                            double ref = accumulate || j >= n ? 1.0 : 0.0, size = 1.0;
+                            for (int p = 0; j < n && p < k; ++p) {
+                                const double x = bf16(a[std::size_t(i * lda + p)]),
+                                             y = bf16(b[std::size_t(p * ldb + j)]);
+                                ref += x * y;
+                                size += std::abs(x * y);
+                            }
+                            const std::size_t at = std::size_t(i * ldc + j);
+                            if (!spvloc::tensor::bf16_gemm_available) {
+                                wrong += c[at] != fp32[at]; // fp32 where bf16 has no kernel
+                                continue;
+                            }
+                            // fp32 accumulation of exact bf16 products: a few ulps of the sum
+                            // of magnitudes.
+                            wrong += std::abs(c[at] - ref) > 1e-6 * size;
+                            rounded += c[at] != fp32[at];
+                        }
+                    CAPTURE(m);
+                    CAPTURE(n);
+                    CAPTURE(k);
+                    CAPTURE(accumulate);
+                    CAPTURE(threads);
+                    CHECK(wrong == 0);
+                    if (spvloc::tensor::bf16_gemm_available)
+                        CHECK(rounded > m * n / 2); // the bf16 kernel ran, not fp32
+                }
+        spvloc::set_thread_count(threads_before);
+    }
+
+    TEST_CASE("tensor/gemm: bf16 with a virtual im2col B equals it with the dense B") {
+        const int channels = 3, taps = 3, hp = 9, wp = 70, samples = 2, m = 20;
+        const int k = channels * taps * taps, cols = 7 * wp, n = samples * cols;
+        const std::int64_t plane = hp * wp, sample = channels * plane;
+        std::vector<float> x(std::size_t(samples * sample + taps));
+        for (std::size_t i = 0; i < x.size(); ++i)
+            x[i] = std::sin(0.3f * float(i));
+        const spvloc::tensor::GemmB virt{.data = x.data(),
+                                         .ld = plane,
+                                         .taps = taps,
+                                         .tap_pitch = wp,
+                                         .group_cols = cols,
+                                         .group_stride = sample};
+        std::vector<float> dense(std::size_t(k * n)), a(std::size_t(m * k));
+        for (int p = 0; p < k; ++p)
+            for (int j = 0; j < n; ++j)
+                dense[std::size_t(p * n + j)] = virt.row(p)[(j / cols) * sample + j % cols];
+        for (std::size_t i = 0; i < a.size(); ++i)
+            a[i] = std::cos(0.7f * float(i));
+        std::vector<float> want(std::size_t(m * n)), got(want.size());
+        spvloc::tensor::gemm(m, n, k, a.data(), k, dense.data(), n, want.data(), n, false,
+                             spvloc::tensor::GemmPrecision::bf16);
+        spvloc::tensor::gemm(m, n, k, a.data(), k, virt, got.data(), n, false,
+                             spvloc::tensor::GemmPrecision::bf16);
+        CHECK(got == want);
     }
 }

@@ -54,8 +54,9 @@ void fit_confidence(const loc::EvaluationReport& report, const spvloc::io::SafeT
 }
 
 int run(const Args& args) {
-    std::set<std::string> allowed{"testset", "model",          "json",        "threads",
-                                  "limit",   "fit-confidence", "reliability", "help"};
+    std::set<std::string> allowed{"testset",        "model",       "json",
+                                  "threads",        "precision",   "limit",
+                                  "fit-confidence", "reliability", "help"};
     allowed.insert(spvloc::cli::grid_options.begin(), spvloc::cli::grid_options.end());
     allowed.insert(spvloc::cli::ranking_options.begin(), spvloc::cli::ranking_options.end());
     allowed.insert(spvloc::cli::panorama_options.begin(), spvloc::cli::panorama_options.end());
@@ -65,6 +66,7 @@ int run(const Args& args) {
     options.viewport_box = false;
     const loc::PanoramaOptions panorama = spvloc::cli::panorama_from_args(args, options);
     spvloc::cli::apply_threads(args);
+    const auto precision = spvloc::cli::precision_from_args(args);
     const long limit = args.integer("limit", 0);
     if (limit < 0)
         throw usage_error("--limit must be at least 0 (0: every query)");
@@ -77,7 +79,7 @@ int run(const Args& args) {
                                             {model, set.folder / "testset.csv"});
     if (limit > 0 && std::size_t(limit) < set.queries.size())
         set.queries.resize(std::size_t(limit));
-    loc::LocalizerBackend backend(model, grid, options, panorama);
+    loc::LocalizerBackend backend(model, grid, options, panorama, precision);
     const spvloc::io::SafeTensors& weights = backend.localizer().weights();
     const std::string arch = weights.metadata("architecture").value_or("");
 
@@ -123,7 +125,7 @@ const spvloc::cli::Registrar registrar{
      "[--height M] [--protocol recommended|paper] [--top N] [--refine K] "
      "[--refine-candidates M] [--candidate-spacing D] [--verify M] [--verify-weight W] "
      "[--views N] [--json OUT] [--reliability OUT.png] [--fit-confidence OUT.safetensors] "
-     "[--threads N] [--limit N]",
+     "[--threads N] [--precision P] [--limit N]",
      "localize every query of a test set; recalls, medians, chance level, timing",
      {"help"},
      run,
@@ -141,6 +143,6 @@ const spvloc::cli::Registrar registrar{
             "fit the confidence model on this evaluation's queries (use the selection set) and "
             "write the weights with it"},
            {"--limit N", "evaluate the first N queries only (default 0: all)"}},
-          spvloc::cli::threads_help})}};
+          spvloc::cli::compute_help})}};
 
 } // namespace

@@ -213,8 +213,9 @@ void print_text(const std::string& image, const loc::LocalizeResult& r,
 }
 
 int run(const Args& args) {
-    std::set<std::string> allowed{"scene", "cache", "model",   "image", "images",   "list", "fov",
-                                  "json",  "viz",   "threads", "gt",    "panorama", "help"};
+    std::set<std::string> allowed{"scene", "cache",    "model",     "image", "images",
+                                  "list",  "fov",      "json",      "viz",   "threads",
+                                  "gt",    "panorama", "precision", "help"};
     allowed.insert(spvloc::cli::grid_options.begin(), spvloc::cli::grid_options.end());
     allowed.insert(spvloc::cli::ranking_options.begin(), spvloc::cli::ranking_options.end());
     allowed.insert(spvloc::cli::panorama_options.begin(), spvloc::cli::panorama_options.end());
@@ -243,6 +244,7 @@ int run(const Args& args) {
     const std::string viz = args.str("viz", "");
     options.viewport_mask = !viz.empty();
     spvloc::cli::apply_threads(args);
+    const auto precision = spvloc::cli::precision_from_args(args);
     std::optional<spvloc::geometry::Pose> gt;
     if (args.has("gt"))
         gt = ground_truth(args.str("gt"), "--gt");
@@ -279,10 +281,11 @@ int run(const Args& args) {
         options.refine_iterations > 0 || options.verify_candidates > 0 || !viz.empty();
     auto localizer =
         args.has("cache")
-            ? loc::BuildingLocalizer::from_cache(args.str("model"), args.str("cache"), cache_scene)
+            ? loc::BuildingLocalizer::from_cache(args.str("model"), args.str("cache"), cache_scene,
+                                                 precision)
             : loc::BuildingLocalizer::from_scene(args.str("model"), args.str("scene"),
                                                  spvloc::cli::grid_from_args(args),
-                                                 spvloc::cli::prepare_progress());
+                                                 spvloc::cli::prepare_progress(), precision);
     const loc::ReferenceSet& refs = localizer.references();
     const spvloc::scene::Scene* scene = localizer.scene();
     const double prepare_ms = localizer.prepare_ms();
@@ -395,7 +398,7 @@ const spvloc::cli::Registrar registrar{
      "FILE) [--fov DEG | --panorama --views N] [--protocol recommended|paper --top N --refine K "
      "--refine-candidates M "
      "--candidate-spacing D --verify M --verify-weight W --json --viz F.png|DIR --gt X,Y,Z,YAW_DEG "
-     "--threads N --grid global|rooms --grid-step M --height M]",
+     "--threads N --precision P --grid global|rooms --grid-step M --height M]",
      "6-DoF pose of a photo in a scene (JSON with --json; one result per image)",
      {"json", "panorama", "help"},
      run,
@@ -420,6 +423,6 @@ const spvloc::cli::Registrar registrar{
                                "several photos)"},
            {"--gt X,Y,Z,YAW_DEG", "a known pose (metres, degrees): print and draw the error"}},
           spvloc::cli::grid_help,
-          spvloc::cli::threads_help})}};
+          spvloc::cli::compute_help})}};
 
 } // namespace

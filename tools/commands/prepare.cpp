@@ -17,7 +17,7 @@ using spvloc::cli::Args;
 using spvloc::cli::usage_error;
 
 int run(const Args& args) {
-    std::set<std::string> allowed{"model", "out", "threads", "help"};
+    std::set<std::string> allowed{"model", "out", "threads", "precision", "help"};
     allowed.insert(spvloc::cli::grid_options.begin(), spvloc::cli::grid_options.end());
     args.allow_only(allowed);
     if (args.positional().size() != 1)
@@ -26,12 +26,13 @@ int run(const Args& args) {
     const std::string out = args.str("out");
     const auto grid = spvloc::cli::grid_from_args(args);
     spvloc::cli::apply_threads(args);
+    const auto precision = spvloc::cli::precision_from_args(args);
     std::vector<std::filesystem::path> inputs = spvloc::cli::scene_inputs(scene_path);
     inputs.emplace_back(args.str("model"));
     spvloc::cli::refuse_overwriting(out, "out", inputs);
 
     const auto localizer = spvloc::localize::BuildingLocalizer::from_scene(
-        args.str("model"), scene_path, grid, spvloc::cli::prepare_progress());
+        args.str("model"), scene_path, grid, spvloc::cli::prepare_progress(), precision);
     const auto& refs = localizer.references();
     const auto& timing = localizer.prepare_timing();
     spvloc::localize::write_reference_cache(out, refs);
@@ -46,14 +47,14 @@ int run(const Args& args) {
 
 const spvloc::cli::Registrar registrar{
     "prepare",
-    {"prepare SCENE --model M [--grid global|rooms --grid-step M --height M --threads N] "
-     "--out CACHE",
+    {"prepare SCENE --model M [--grid global|rooms --grid-step M --height M --threads N "
+     "--precision P] --out CACHE",
      "render and encode a scene's reference panoramas into a cache file",
      {"help"},
      run,
      spvloc::cli::joined(
          {{{"--model M", "the network's weights"}, {"--out CACHE", "the reference cache to write"}},
           spvloc::cli::grid_help,
-          spvloc::cli::threads_help})}};
+          spvloc::cli::compute_help})}};
 
 } // namespace

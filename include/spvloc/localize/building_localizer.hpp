@@ -42,26 +42,31 @@ template <class Fn> decltype(auto) with_architecture(const io::SafeTensors& weig
 class BuildingLocalizer {
   public:
     /// Reads the weights at `model_path` and builds the one network that prepares the
-    /// references and localizes against them; it localizes once it has a scene (use_scene).
-    /// Throws io_error, format_error or config_error naming the file.
-    explicit BuildingLocalizer(const std::filesystem::path& model_path)
+    /// references and localizes against them, its convolutions multiplying in `precision`
+    /// (tensor::GemmPrecision: fp32, or opt-in bf16); it localizes once it has a scene
+    /// (use_scene). Throws io_error, format_error or config_error naming the file.
+    explicit BuildingLocalizer(const std::filesystem::path& model_path,
+                               tensor::GemmPrecision precision = tensor::GemmPrecision::fp32)
         : state_(std::make_unique<State>(model_path)) {
+        state_->precision = precision;
         state_->engine = with_architecture(state_->weights, [&]<class Config>() {
-            return std::unique_ptr<Engine>(std::make_unique<EngineOf<Config>>(state_->weights));
+            return std::unique_ptr<Engine>(
+                std::make_unique<EngineOf<Config>>(state_->weights, precision));
         });
     }
 
     /// Reads the weights at `model_path` and the scene at `scene_path` (a Structured3D folder
     /// or its annotation_3d.json), then renders and encodes the references at the points of
     /// `grid` (a lattice GridSpec, a ListedGrid or any ReferenceGrid policy), reporting (done,
-    /// total) to `progress`. Throws io_error, format_error or config_error
-    /// naming the file at fault.
+    /// total) to `progress`, the network in `precision`. Throws io_error, format_error or
+    /// config_error naming the file at fault.
     template <ReferenceGrid Grid = GridSpec>
     [[nodiscard]] static BuildingLocalizer
     from_scene(const std::filesystem::path& model_path, const std::filesystem::path& scene_path,
-               const Grid& grid = reference_grid, const Progress& progress = {}) {
+               const Grid& grid = reference_grid, const Progress& progress = {},
+               tensor::GemmPrecision precision = tensor::GemmPrecision::fp32) {
         scene::Scene scene = scene::read_scene(scene_path.string()); // before the network
-        BuildingLocalizer b(model_path);
+        BuildingLocalizer b(model_path, precision);
         b.use_scene(std::move(scene), grid, progress,
                     std::filesystem::absolute(scene_path).string());
         return b;
@@ -71,8 +76,9 @@ class BuildingLocalizer {
     template <ReferenceGrid Grid = GridSpec>
     [[nodiscard]] static BuildingLocalizer
     from_scene(const std::filesystem::path& model_path, scene::Scene scene,
-               const Grid& grid = reference_grid, const Progress& progress = {}) {
-        BuildingLocalizer b(model_path);
+               const Grid& grid = reference_grid, const Progress& progress = {},
+               tensor::GemmPrecision precision = tensor::GemmPrecision::fp32) {
+        BuildingLocalizer b(model_path, precision);
         b.use_scene(std::move(scene), grid, progress);
         return b;
     }
@@ -82,11 +88,13 @@ class BuildingLocalizer {
     /// verification, room names and the picture need it). The cache is checked once against
     /// the model and, with the scene, against the scene (check_reference_cache names every
     /// field that differs; check_reference_positions); a missing scene is then a config_error.
-    [[nodiscard]] static BuildingLocalizer from_cache(const std::filesystem::path& model_path,
-                                                      const std::filesystem::path& cache_path,
-                                                      bool load_scene = true) {
+    /// The network localizes in `precision`.
+    [[nodiscard]] static BuildingLocalizer
+    from_cache(const std::filesystem::path& model_path, const std::filesystem::path& cache_path,
+               bool load_scene = true,
+               tensor::GemmPrecision precision = tensor::GemmPrecision::fp32) {
         ReferenceSet refs = read_reference_cache(cache_path); // before the network
-        BuildingLocalizer b(model_path);
+        BuildingLocalizer b(model_path, precision);
         State& s = *b.state_;
         const std::string what = "reference cache '" + cache_path.string() + "'";
         s.refs = std::move(refs);
@@ -170,6 +178,8 @@ class BuildingLocalizer {
         return state_->renderer.get();
     }
     [[nodiscard]] const io::SafeTensors& weights() const noexcept { return state_->weights; }
+    /// How the network's convolutions multiply (as constructed).
+    [[nodiscard]] tensor::GemmPrecision precision() const noexcept { return state_->precision; }
     /// Time spent rendering and encoding the references (zero for a cache).
     [[nodiscard]] const PrepareTiming& prepare_timing() const noexcept {
         return state_->prepare_timing;
@@ -201,7 +211,9 @@ class BuildingLocalizer {
     };
     template <nn::NetworkConfig Config> struct EngineOf final : Engine {
         Localizer<Config> localizer;
-        explicit EngineOf(const io::SafeTensors& w) : localizer(w) {}
+        EngineOf(const io::SafeTensors& w, tensor::GemmPrecision precision) : localizer(w) {
+            localizer.network().set_precision(precision);
+        }
         ReferenceSet prepare_references(const render::SceneRenderer& renderer, const MadeGrid& grid,
                                         std::string model_fp, const Progress& progress,
                                         PrepareTiming* timing) override {
@@ -232,6 +244,7 @@ class BuildingLocalizer {
         std::unique_ptr<render::SceneRenderer> renderer;
         ReferenceSet refs;
         PrepareTiming prepare_timing;
+        tensor::GemmPrecision precision = tensor::GemmPrecision::fp32;
         std::unique_ptr<Engine> engine;
         std::mutex busy;
     };

@@ -30,10 +30,12 @@ namespace spvloc::localize {
 class LocalizerBackend {
   public:
     /// Reads the weights at `model_path` (BuildingLocalizer's constructor, which throws naming
-    /// the file). check_options refuses bad `options` here, before any scene is prepared.
+    /// the file; the network in `precision`). check_options refuses bad `options` here, before
+    /// any scene is prepared.
     LocalizerBackend(const std::filesystem::path& model_path, const GridSpec& grid,
-                     const LocalizeOptions& options, const PanoramaOptions& panorama)
-        : localizer_(model_path), grid_(grid), options_(options), panorama_(panorama) {
+                     const LocalizeOptions& options, const PanoramaOptions& panorama,
+                     tensor::GemmPrecision precision = tensor::GemmPrecision::fp32)
+        : localizer_(model_path, precision), grid_(grid), options_(options), panorama_(panorama) {
         check_options(options_);
         check_options(panorama_.view_options);
     }

@@ -251,6 +251,11 @@ template <NetworkConfig Config> class SpvlocNetwork {
     }
     /// Floats held by the workspace.
     [[nodiscard]] std::size_t workspace_floats() const noexcept { return ws_.peak(); }
+    /// How the convolutions multiply from now on: fp32 (the default, PyTorch parity) or
+    /// bfloat16 operands with fp32 accumulation (tensor::GemmPrecision; fp32 where the build
+    /// has no bf16 kernel).
+    void set_precision(tensor::GemmPrecision p) noexcept { ws_.set_precision(p); }
+    [[nodiscard]] tensor::GemmPrecision precision() const noexcept { return ws_.precision(); }
     [[nodiscard]] int max_batch() const noexcept { return max_batch_; }
 
   private:

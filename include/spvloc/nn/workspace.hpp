@@ -8,6 +8,7 @@
 #include <new>
 
 #include <spvloc/core/assert.hpp>
+#include <spvloc/tensor/gemm.hpp>
 #include <spvloc/tensor/view.hpp>
 
 namespace spvloc::nn {
@@ -51,6 +52,11 @@ class Workspace {
     /// Peak size in floats recorded so far.
     [[nodiscard]] std::size_t peak() const noexcept { return peak_; }
 
+    /// How the convolutions computed in this workspace multiply (tensor::GemmPrecision; fp32
+    /// unless the network's owner opts in to bf16).
+    [[nodiscard]] tensor::GemmPrecision precision() const noexcept { return precision_; }
+    void set_precision(tensor::GemmPrecision p) noexcept { precision_ = p; }
+
   private:
     struct Deleter {
         void operator()(float* p) const noexcept { ::operator delete[](p, std::align_val_t(64)); }
@@ -58,6 +64,7 @@ class Workspace {
     std::unique_ptr<float[], Deleter> buffer_;
     std::size_t capacity_ = 0;
     std::size_t top_ = 0;
+    tensor::GemmPrecision precision_ = tensor::GemmPrecision::fp32;
     std::size_t peak_ = 0;
 };
 

@@ -1,10 +1,13 @@
 // SPDX-License-Identifier: Apache-2.0
 /// @file Single-precision GEMM on raw row-major buffers. With AVX-512 a cache-blocked GEMM with
 /// packed panels and a 6×64 register-tile micro-kernel (BLIS's loop structure); elsewhere, and
-/// for products too small to pay for the packing, Eigen.
+/// for products too small to pay for the packing, Eigen. With AVX512-BF16, an opt-in bf16 mode
+/// (GemmPrecision::bf16) rounds both operands to bfloat16 while packing them and accumulates
+/// in fp32 (vdpbf16ps: twice the multiply rate of fp32 FMAs).
 #pragma once
 
 #include <algorithm>
+#include <bit>
 #include <cstdint>
 #include <cstring>
 #include <limits>
@@ -20,6 +23,26 @@
 #include <spvloc/core/simd.hpp>
 
 namespace spvloc::tensor {
+
+/// How gemm() multiplies: fp32 throughout, or (opt-in) both operands rounded to bfloat16 (round
+/// to nearest even) with fp32 accumulation and output, as oneDNN's bf16 fpmath mode. bf16 needs
+/// AVX512-BF16 at compile time (bf16_gemm_available); without it, and for products too small
+/// for the blocked kernel, gemm() computes fp32.
+enum class GemmPrecision : std::uint8_t { fp32, bf16 };
+
+/// "fp32" or "bf16".
+[[nodiscard]] constexpr const char* gemm_precision_name(GemmPrecision p) noexcept {
+    return p == GemmPrecision::bf16 ? "bf16" : "fp32";
+}
+
+/// Whether GemmPrecision::bf16 has its kernel in this build (AVX512-BF16 enabled, e.g. by
+/// -march=native on a CPU that has it).
+inline constexpr bool bf16_gemm_available =
+#if defined(__AVX512BF16__)
+    true;
+#else
+    false;
+#endif
 
 /// Read-only k×n right-hand side of a GEMM, possibly virtual: element (p, j) lies at
 /// row(p)[(j / group_cols)·group_stride + j % group_cols]. A row-major matrix has
@@ -209,17 +232,157 @@ inline void gemm_serial(int m, std::int64_t j0, std::int64_t j1, int k, const fl
 } // namespace avx512
 #endif
 
-/// Single-threaded columns [j0, j1) of C (+)= A·B with the fastest kernel for the shape.
+#if defined(__AVX512BF16__)
+/// The blocked GEMM with bf16 operands: the same loops and 6×64 register tile as avx512::, but
+/// A and B are packed as pairs of consecutive k (two bf16 in one 32-bit lane, the even k in the
+/// low half), and each vdpbf16ps step adds two products per lane. kc counts k (128 pairs).
+namespace avx512_bf16 {
+inline constexpr int mr = tile_rows, nr = tile_cols, kc = 256, mc = 240, nc = 3072;
+
+/// bf16 bits of x rounded to nearest even (NaN stays NaN), as vcvtneps2bf16.
+[[nodiscard]] inline std::uint32_t to_bf16(float x) noexcept {
+    std::uint32_t u = 0;
+    std::memcpy(&u, &x, sizeof u);
+    if ((u & 0x7fffffffu) > 0x7f800000u)
+        return (u >> 16) | 0x40u;
+    return (u + 0x7fffu + ((u >> 16) & 1u)) >> 16;
+}
+
+/// Rows [0, m) × cols [0, k) of A into mr-row panels of k pairs, zero rows past m and a zero
+/// high half past an odd k.
+inline void pack_a(int m, int k, const float* a, std::int64_t lda, std::uint32_t* dst) noexcept {
+    for (int i = 0; i < m; i += mr) {
+        const int rows = std::min(mr, m - i);
+        for (int p = 0; p < k; p += 2, dst += mr) {
+            for (int r = 0; r < rows; ++r) {
+                const float* row = a + (i + r) * lda + p;
+                dst[r] = to_bf16(row[0]) | (p + 1 < k ? to_bf16(row[1]) << 16 : 0u);
+            }
+            std::fill(dst + rows, dst + mr, 0u);
+        }
+    }
+}
+
+/// Rows [p0, p0 + k) × cols [j0, j0 + n) of B into nr-column panels of k pairs: lane j of a
+/// pair holds (B[p][j], B[p + 1][j]). Zero columns past n and a zero odd row past k.
+inline void pack_b(const GemmB& b, int p0, int k, std::int64_t j0, int n,
+                   std::uint32_t* dst) noexcept {
+    const float* rows[kc];
+    for (int p = 0; p < k; ++p)
+        rows[p] = b.row(p0 + p);
+    // Interleaves the 16 converted lanes of the even row (elements 0-15 of cvtne2ps) with those
+    // of the odd row (16-31).
+    alignas(64) static constexpr std::uint16_t pairs[32] = {
+        0, 16, 1, 17, 2,  18, 3,  19, 4,  20, 5,  21, 6,  22, 7,  23,
+        8, 24, 9, 25, 10, 26, 11, 27, 12, 28, 13, 29, 14, 30, 15, 31};
+    const __m512i interleave = _mm512_load_si512(pairs);
+    struct Run {
+        std::int64_t offset;
+        int at, len;
+    };
+    for (int j = 0; j < n; j += nr) {
+        const int cols = std::min(nr, n - j);
+        Run runs[nr + 1];
+        int count = 0;
+        b.for_each_run(j0 + j, cols, [&](std::int64_t offset, int at, int len) {
+            runs[count++] = {offset, at, len};
+        });
+        runs[count++] = {0, cols, nr - cols}; // zero padding
+        for (int p = 0; p < k; p += 2, dst += nr)
+            for (int r = 0; r < count; ++r) {
+                const Run& run = runs[r];
+                const bool zero = r == count - 1, odd = p + 1 < k;
+                for (int o = 0; o < run.len; o += 16) {
+                    const __mmask16 mask = simd::first_lanes(run.len - o);
+                    __m512i v = _mm512_setzero_si512();
+                    if (!zero) {
+                        const __m512 even = _mm512_maskz_loadu_ps(mask, rows[p] + run.offset + o);
+                        const __m512 next =
+                            odd ? _mm512_maskz_loadu_ps(mask, rows[p + 1] + run.offset + o)
+                                : _mm512_setzero_ps();
+                        v = _mm512_permutexvar_epi16(
+                            interleave, std::bit_cast<__m512i>(_mm512_cvtne2ps_pbh(next, even)));
+                    }
+                    _mm512_mask_storeu_epi32(dst + run.at + o, mask, v);
+                }
+            }
+    }
+}
+
+/// C[0:rows, 0:cols] (+)= packed A panel · packed B panel over `pairs` pairs of k.
+inline void micro_kernel(int pairs, const std::uint32_t* __restrict ap,
+                         const std::uint32_t* __restrict bp, float* c, std::int64_t ldc, int rows,
+                         int cols, bool accumulate) noexcept {
+    constexpr int vecs = nr / 16;
+    __m512 acc[mr][vecs];
+    for (auto& row : acc)
+        for (auto& v : row)
+            v = _mm512_setzero_ps();
+    for (int p = 0; p < pairs; ++p, ap += mr, bp += nr) {
+        __m512bh bv[vecs];
+        for (int v = 0; v < vecs; ++v)
+            bv[v] = std::bit_cast<__m512bh>(_mm512_loadu_si512(bp + 16 * v));
+        for (int r = 0; r < mr; ++r) {
+            const __m512bh av = std::bit_cast<__m512bh>(_mm512_set1_epi32(int(ap[r])));
+            for (int v = 0; v < vecs; ++v)
+                acc[r][v] = _mm512_dpbf16_ps(acc[r][v], av, bv[v]);
+        }
+    }
+    for (int r = 0; r < rows; ++r)
+        for (int v = 0; v < vecs; ++v) {
+            const __mmask16 mask = simd::first_lanes(cols - 16 * v);
+            float* dst = c + r * ldc + 16 * v;
+            const __m512 sum =
+                accumulate ? _mm512_add_ps(_mm512_maskz_loadu_ps(mask, dst), acc[r][v]) : acc[r][v];
+            _mm512_mask_storeu_ps(dst, mask, sum);
+        }
+}
+
+/// Columns [j0, j1) of C (+)= A·B on the calling thread, packing into per-thread buffers.
 inline void gemm_serial(int m, std::int64_t j0, std::int64_t j1, int k, const float* a,
                         std::int64_t lda, const GemmB& b, float* c, std::int64_t ldc,
                         bool accumulate) {
+    thread_local std::vector<std::uint32_t> a_pack(std::size_t(mc) * (kc / 2));
+    thread_local std::vector<std::uint32_t> b_pack(std::size_t(kc / 2) * (nc + nr));
+    for (std::int64_t jc = j0; jc < j1; jc += nc) {
+        const int ncur = int(std::min<std::int64_t>(nc, j1 - jc));
+        for (int pc = 0; pc < k; pc += kc) {
+            const int kcur = std::min(kc, k - pc), pairs = (kcur + 1) / 2;
+            pack_b(b, pc, kcur, jc, ncur, b_pack.data());
+            for (int ic = 0; ic < m; ic += mc) {
+                const int mcur = std::min(mc, m - ic);
+                pack_a(mcur, kcur, a + ic * lda + pc, lda, a_pack.data());
+                for (int jr = 0; jr < ncur; jr += nr)
+                    for (int ir = 0; ir < mcur; ir += mr)
+                        micro_kernel(pairs, a_pack.data() + std::int64_t(ir) * pairs,
+                                     b_pack.data() + std::int64_t(jr) * pairs,
+                                     c + (ic + ir) * ldc + jc + jr, ldc, std::min(mr, mcur - ir),
+                                     std::min(nr, ncur - jr), accumulate || pc > 0);
+            }
+        }
+    }
+}
+} // namespace avx512_bf16
+#endif
+
+/// Single-threaded columns [j0, j1) of C (+)= A·B with the fastest kernel for the shape.
+inline void gemm_serial(int m, std::int64_t j0, std::int64_t j1, int k, const float* a,
+                        std::int64_t lda, const GemmB& b, float* c, std::int64_t ldc,
+                        bool accumulate, GemmPrecision precision = GemmPrecision::fp32) {
 #if defined(__AVX512F__)
     // Packing costs O(mk + kn); below these sizes it outweighs the faster kernel.
     if (m >= avx512::mr && j1 - j0 >= avx512::nr / 2 && k >= 16) {
+#if defined(__AVX512BF16__)
+        if (precision == GemmPrecision::bf16) {
+            avx512_bf16::gemm_serial(m, j0, j1, k, a, lda, b, c, ldc, accumulate);
+            return;
+        }
+#endif
         avx512::gemm_serial(m, j0, j1, k, a, lda, b, c, ldc, accumulate);
         return;
     }
 #endif
+    (void)precision;
     gemm_eigen(m, j0, j1, k, a, lda, b, c, ldc, accumulate);
 }
 
@@ -234,7 +397,8 @@ inline void gemm_serial(int m, std::int64_t j0, std::int64_t j1, int k, const fl
 /// Split over parallel_for by columns when the product is wide, by rows when it is tall; every
 /// part runs single-threaded.
 inline void gemm(int m, std::int64_t n, int k, const float* a, std::int64_t lda, const GemmB& b,
-                 float* c, std::int64_t ldc, bool accumulate = false) {
+                 float* c, std::int64_t ldc, bool accumulate = false,
+                 GemmPrecision precision = GemmPrecision::fp32) {
     if (m == 0 || n == 0)
         return;
     const int threads = thread_count();
@@ -243,7 +407,7 @@ inline void gemm(int m, std::int64_t n, int k, const float* a, std::int64_t lda,
         const std::int64_t chunk = detail::split_chunk(n, threads, col_align);
         parallel_for(0, (n + chunk - 1) / chunk, [&](std::int64_t p) {
             detail::gemm_serial(m, p * chunk, std::min(n, (p + 1) * chunk), k, a, lda, b, c, ldc,
-                                accumulate);
+                                accumulate, precision);
         });
         return;
     }
@@ -252,17 +416,18 @@ inline void gemm(int m, std::int64_t n, int k, const float* a, std::int64_t lda,
         parallel_for(0, (m + chunk - 1) / chunk, [&](std::int64_t p) {
             const int i0 = int(p) * chunk, i1 = std::min(m, i0 + chunk);
             detail::gemm_serial(i1 - i0, 0, n, k, a + i0 * lda, lda, b, c + i0 * ldc, ldc,
-                                accumulate);
+                                accumulate, precision);
         });
         return;
     }
-    detail::gemm_serial(m, 0, n, k, a, lda, b, c, ldc, accumulate);
+    detail::gemm_serial(m, 0, n, k, a, lda, b, c, ldc, accumulate, precision);
 }
 
 /// C (m×n, ldc) = A (m×k, lda) · B (k×n, ldb) for plain row-major B (or C += A·B).
 inline void gemm(int m, int n, int k, const float* a, std::int64_t lda, const float* b,
-                 std::int64_t ldb, float* c, std::int64_t ldc, bool accumulate = false) {
-    gemm(m, std::int64_t(n), k, a, lda, GemmB{.data = b, .ld = ldb}, c, ldc, accumulate);
+                 std::int64_t ldb, float* c, std::int64_t ldc, bool accumulate = false,
+                 GemmPrecision precision = GemmPrecision::fp32) {
+    gemm(m, std::int64_t(n), k, a, lda, GemmB{.data = b, .ld = ldb}, c, ldc, accumulate, precision);
 }
 
 } // namespace spvloc::tensor

@@ -170,7 +170,8 @@ inline void conv2d_stride1(View4<const float> in, View4<float> out, const float*
                                     .tap_pitch = wp,
                                     .group_cols = cols,
                                     .group_stride = padded};
-        tensor::gemm(cout, nb * cols, kdim, weight, kdim, shifted, c, nb * cols);
+        tensor::gemm(cout, nb * cols, kdim, weight, kdim, shifted, c, nb * cols, false,
+                     ws.precision());
         for_planes(std::int64_t(nb) * cout, std::int64_t(oh) * ow, [&](std::int64_t idx) {
             const int b = int(idx / cout), oc = int(idx % cout);
             const float* src = c + oc * nb * cols + b * cols;
@@ -186,7 +187,8 @@ inline void conv2d_stride1(View4<const float> in, View4<float> out, const float*
 } // namespace detail
 
 /// out = epilogue(conv(in, weight)). `weight` is PyTorch's [out, in/groups, k, k] layout.
-/// Scratch (im2col, batched GEMM output) comes from `ws`; planning views are skipped.
+/// Scratch (im2col, batched GEMM output) comes from `ws`, and so does the GEMMs' precision;
+/// planning views are skipped.
 inline void conv2d(View4<const float> in, View4<float> out, const float* weight,
                    const Conv2dSpec& s, const Epilogue& e, Workspace& ws) noexcept {
     SPVLOC_ASSERT(in.shape.c == s.in_channels);
@@ -211,7 +213,8 @@ inline void conv2d(View4<const float> in, View4<float> out, const float* weight,
         for (int n = 0; n < nbatch; ++n)
             for (int g = 0; g < s.groups; ++g)
                 tensor::gemm(cout_g, int(ohw), int(kdim), weight + g * cout_g * kdim, kdim,
-                             in.plane(n, g * cin_g), ohw, out.plane(n, g * cout_g), ohw);
+                             in.plane(n, g * cin_g), ohw, out.plane(n, g * cout_g), ohw, false,
+                             ws.precision());
         apply_epilogue(out, e);
         return;
     }
@@ -250,10 +253,12 @@ inline void conv2d(View4<const float> in, View4<float> out, const float* weight,
                 }
                 if (!batched) {
                     tensor::gemm(cout_g, int(cols), int(kdim), wg, kdim, col, cols,
-                                 out.plane(n0, g * cout_g) + std::int64_t(y0) * ow, ohw);
+                                 out.plane(n0, g * cout_g) + std::int64_t(y0) * ow, ohw, false,
+                                 ws.precision());
                     continue;
                 }
-                tensor::gemm(cout_g, int(cols), int(kdim), wg, kdim, col, cols, tmp, cols);
+                tensor::gemm(cout_g, int(cols), int(kdim), wg, kdim, col, cols, tmp, cols, false,
+                             ws.precision());
                 for_planes(std::int64_t(nb) * cout_g, ohw, [&](std::int64_t i) {
                     const int b = int(i / cout_g), oc = int(i % cout_g);
                     std::copy_n(tmp + oc * cols + b * ohw, ohw, out.plane(n0 + b, g * cout_g + oc));
