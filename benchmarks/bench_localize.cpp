@@ -85,11 +85,14 @@ template <class Config> void BM_prepare(benchmark::State& state) {
 
 /// One query (320×320 photo) against P references (the home's references, repeated to P),
 /// with the paper's protocol (second argument 0) or the recommended pipeline (1: spaced
-/// candidates, each verified by render-and-compare).
+/// candidates, each verified by render-and-compare), the network in fp32 (third argument 0)
+/// or bf16 (1, tensor::GemmPrecision).
 template <class Config> void BM_localize(benchmark::State& state) {
     const Fixture& f = fixture();
     const int p = int(state.range(0));
     localize::Localizer<Config> loc(weights<Config>());
+    loc.network().set_precision(state.range(2) ? tensor::GemmPrecision::bf16
+                                               : tensor::GemmPrecision::fp32);
     const auto base = loc.prepare_references(f.renderer, localize::reference_grid, "");
     localize::ReferenceSet refs = base;
     refs.positions_m.clear();
@@ -148,16 +151,19 @@ BENCHMARK(BM_prepare<nn::MiniConfig>)
     ->Unit(benchmark::kMillisecond)
     ->Iterations(2);
 BENCHMARK(BM_localize<nn::MiniConfig>)
-    ->Args({10, 0})
-    ->Args({20, 0})
-    ->Args({40, 0})
-    ->Args({80, 0})
-    ->Args({160, 0})
-    ->Args({320, 0})
-    ->Args({640, 0})
-    ->Args({1000, 0})
-    ->Args({40, 1})
-    ->Args({1000, 1})
+    ->Args({10, 0, 0})
+    ->Args({20, 0, 0})
+    ->Args({40, 0, 0})
+    ->Args({80, 0, 0})
+    ->Args({160, 0, 0})
+    ->Args({320, 0, 0})
+    ->Args({640, 0, 0})
+    ->Args({1000, 0, 0})
+    ->Args({40, 1, 0})
+    ->Args({1000, 1, 0})
+    ->Args({40, 0, 1})
+    ->Args({1000, 0, 1})
+    ->Args({40, 1, 1})
     ->Unit(benchmark::kMillisecond)
     ->Iterations(5);
 BENCHMARK(BM_prepare<nn::PaperConfig>)
@@ -166,12 +172,14 @@ BENCHMARK(BM_prepare<nn::PaperConfig>)
     ->Unit(benchmark::kMillisecond)
     ->Iterations(1);
 BENCHMARK(BM_localize<nn::PaperConfig>)
-    ->Args({10, 0})
-    ->Args({20, 0})
-    ->Args({40, 0})
-    ->Args({80, 0})
-    ->Args({160, 0})
-    ->Args({40, 1})
+    ->Args({10, 0, 0})
+    ->Args({20, 0, 0})
+    ->Args({40, 0, 0})
+    ->Args({80, 0, 0})
+    ->Args({160, 0, 0})
+    ->Args({40, 1, 0})
+    ->Args({40, 0, 1})
+    ->Args({40, 1, 1})
     ->Unit(benchmark::kMillisecond)
     ->Iterations(2);
 

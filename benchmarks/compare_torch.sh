@@ -5,7 +5,8 @@
 # python model (python/tools/make_parity.py). Builds in build-bench-nn (or $BUILD_DIR).
 # The last line is `ratio: X.XX` = our total ms / frozen TorchScript total ms for one paper query
 # against 40 cached panorama features (+ pose on the top 3). BUSY=N runs N single-threaded busy
-# loops beside both sides (a shared machine).
+# loops beside both sides (a shared machine). PRECISION=bf16 runs ours with bf16 GEMM operands
+# (--precision bf16) against PyTorch's fp32, and prints how far its outputs lie from fp32's.
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 build="${BUILD_DIR:-$root/build-bench-nn}"
@@ -30,7 +31,10 @@ for config in $configs; do
     "$root/python/tools/make_parity.py" --config "$config" --out "$data" >/dev/null
   ours="$build/ours_$config.txt"
   OMP_NUM_THREADS="$threads" "$build/bin/spvloc_bench_nn" "$config" "$data/$config.safetensors" \
-    "$data/${config}_io.safetensors" --panos "$panos" --reps "$reps" | grep '_ms ' >"$ours"
+    "$data/${config}_io.safetensors" --panos "$panos" --reps "$reps" \
+    --precision "${PRECISION:-fp32}" >"$ours.all"
+  grep '_ms ' "$ours.all" >"$ours"
+  grep -E '^(precision|bf16_deviation)' "$ours.all"
   SPVLOC_RATIO_FILE="$ratio_file" OMP_NUM_THREADS="$threads" /usr/bin/python3 \
     "$root/benchmarks/compare_torch.py" --config "$config" --dir "$data" --ours "$ours" \
     --panos "$panos" --reps "$reps" --threads "$threads"
