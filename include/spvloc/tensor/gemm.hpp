@@ -131,72 +131,14 @@ inline constexpr int tile_rows = 6, tile_cols = 64;
 namespace avx512 {
 inline constexpr int mr = tile_rows, nr = tile_cols, kc = 256, mc = 240, nc = 3072;
 
-/// Rows [0, m) × cols [0, k) of A into mr-row panels, k-major, zero rows past m.
-inline void pack_a(int m, int k, const float* a, std::int64_t lda, float* dst) noexcept {
-    for (int i = 0; i < m; i += mr) {
-        const int rows = std::min(mr, m - i);
-        for (int p = 0; p < k; ++p, dst += mr) {
-            for (int r = 0; r < rows; ++r)
-                dst[r] = a[(i + r) * lda + p];
-            std::fill(dst + rows, dst + mr, 0.f);
-        }
-    }
-}
+/// The accumulators of one register tile: mr rows of nr / 16 vectors.
+using Tile = __m512[mr][nr / 16];
 
-/// Rows [p0, p0 + k) × cols [j0, j0 + n) of B into nr-column panels, k-major, zero columns
-/// past n. Row pointers and each panel's runs of contiguous columns are found once, so the
-/// inner loop is masked 16-lane copies.
-inline void pack_b(const GemmB& b, int p0, int k, std::int64_t j0, int n, float* dst) noexcept {
-    const float* rows[kc];
-    for (int p = 0; p < k; ++p)
-        rows[p] = b.row(p0 + p);
-    struct Run {
-        std::int64_t offset; // from the row pointer
-        int at, len;         // position in the panel, columns
-    };
-    for (int j = 0; j < n; j += nr) {
-        const int cols = std::min(nr, n - j);
-        Run runs[nr + 1];
-        int count = 0;
-        b.for_each_run(j0 + j, cols, [&](std::int64_t offset, int at, int len) {
-            runs[count++] = {offset, at, len};
-        });
-        runs[count++] = {0, cols, nr - cols}; // zero padding: a run read through an empty mask
-        for (int p = 0; p < k; ++p, dst += nr)
-            for (int r = 0; r < count; ++r) {
-                const Run& run = runs[r];
-                const float* src = rows[p] + run.offset;
-                const bool zero = r == count - 1;
-                for (int o = 0; o < run.len; o += 16) {
-                    const __mmask16 mask = simd::first_lanes(run.len - o);
-                    const __m512 v =
-                        zero ? _mm512_setzero_ps() : _mm512_maskz_loadu_ps(mask, src + o);
-                    _mm512_mask_storeu_ps(dst + run.at + o, mask, v);
-                }
-            }
-    }
-}
-
-/// C[0:rows, 0:cols] (+)= packed A panel · packed B panel over k steps.
-inline void micro_kernel(int k, const float* __restrict ap, const float* __restrict bp, float* c,
-                         std::int64_t ldc, int rows, int cols, bool accumulate) noexcept {
-    constexpr int vecs = nr / 16;
-    __m512 acc[mr][vecs];
-    for (auto& row : acc)
-        for (auto& v : row)
-            v = _mm512_setzero_ps();
-    for (int p = 0; p < k; ++p, ap += mr, bp += nr) {
-        __m512 bv[vecs];
-        for (int v = 0; v < vecs; ++v)
-            bv[v] = _mm512_loadu_ps(bp + 16 * v);
-        for (int r = 0; r < mr; ++r) {
-            const __m512 av = _mm512_set1_ps(ap[r]);
-            for (int v = 0; v < vecs; ++v)
-                acc[r][v] = _mm512_fmadd_ps(av, bv[v], acc[r][v]);
-        }
-    }
+/// C[0:rows, 0:cols] = acc (or += when `accumulate`), masked at the tile's edges.
+inline void store_tile(const Tile& acc, float* c, std::int64_t ldc, int rows, int cols,
+                       bool accumulate) noexcept {
     for (int r = 0; r < rows; ++r)
-        for (int v = 0; v < vecs; ++v) {
+        for (int v = 0; v < nr / 16; ++v) {
             const __mmask16 mask = simd::first_lanes(cols - 16 * v);
             float* dst = c + r * ldc + 16 * v;
             const __m512 sum =
@@ -205,40 +147,119 @@ inline void micro_kernel(int k, const float* __restrict ap, const float* __restr
         }
 }
 
-/// Columns [j0, j1) of C (+)= A·B on the calling thread, packing into per-thread buffers.
-inline void gemm_serial(int m, std::int64_t j0, std::int64_t j1, int k, const float* a,
-                        std::int64_t lda, const GemmB& b, float* c, std::int64_t ldc,
-                        bool accumulate) {
-    thread_local std::vector<float> a_pack(std::size_t(mc) * kc);
-    thread_local std::vector<float> b_pack(std::size_t(kc) * (nc + nr));
+/// A run of contiguous B columns in an nr-column panel: `len` columns at panel position `at`,
+/// at `offset` from each row pointer.
+struct Run {
+    std::int64_t offset;
+    int at, len;
+};
+using PanelRuns = Run[nr + 1];
+
+/// The runs of B columns [j, j + cols), found once per panel, then the zero padding up to nr as
+/// a last run (read through an empty mask); returns their count.
+inline int panel_runs(const GemmB& b, std::int64_t j, int cols, PanelRuns& runs) noexcept {
+    int count = 0;
+    b.for_each_run(j, cols, [&](std::int64_t offset, int at, int len) {
+        runs[count++] = {offset, at, len};
+    });
+    runs[count++] = {0, cols, nr - cols};
+    return count;
+}
+
+/// The fp32 kernel for blocked_gemm: one k per packed element.
+struct Fp32Kernel {
+    using Packed = float;
+    static constexpr int k_per_element = 1;
+
+    /// Rows [0, m) × cols [0, k) of A into mr-row panels, k-major, zero rows past m.
+    static void pack_a(int m, int k, const float* a, std::int64_t lda, float* dst) noexcept {
+        for (int i = 0; i < m; i += mr) {
+            const int rows = std::min(mr, m - i);
+            for (int p = 0; p < k; ++p, dst += mr) {
+                for (int r = 0; r < rows; ++r)
+                    dst[r] = a[(i + r) * lda + p];
+                std::fill(dst + rows, dst + mr, 0.f);
+            }
+        }
+    }
+
+    /// Rows [p0, p0 + k) × cols [j0, j0 + n) of B into nr-column panels, k-major, zero columns
+    /// past n. Row pointers and each panel's runs of contiguous columns are found once, so the
+    /// inner loop is masked 16-lane copies.
+    static void pack_b(const GemmB& b, int p0, int k, std::int64_t j0, int n, float* dst) noexcept {
+        const float* rows[kc];
+        for (int p = 0; p < k; ++p)
+            rows[p] = b.row(p0 + p);
+        for (int j = 0; j < n; j += nr) {
+            PanelRuns runs;
+            const int count = panel_runs(b, j0 + j, std::min(nr, n - j), runs);
+            for (int p = 0; p < k; ++p, dst += nr)
+                for (int r = 0; r < count; ++r) {
+                    const Run& run = runs[r];
+                    const float* src = rows[p] + run.offset;
+                    const bool zero = r == count - 1;
+                    for (int o = 0; o < run.len; o += 16) {
+                        const __mmask16 mask = simd::first_lanes(run.len - o);
+                        const __m512 v =
+                            zero ? _mm512_setzero_ps() : _mm512_maskz_loadu_ps(mask, src + o);
+                        _mm512_mask_storeu_ps(dst + run.at + o, mask, v);
+                    }
+                }
+        }
+    }
+
+    /// C[0:rows, 0:cols] (+)= packed A panel · packed B panel over k steps.
+    static void micro_kernel(int k, const float* __restrict ap, const float* __restrict bp,
+                             float* c, std::int64_t ldc, int rows, int cols,
+                             bool accumulate) noexcept {
+        constexpr int vecs = nr / 16;
+        Tile acc;
+        for (auto& row : acc)
+            for (auto& v : row)
+                v = _mm512_setzero_ps();
+        for (int p = 0; p < k; ++p, ap += mr, bp += nr) {
+            __m512 bv[vecs];
+            for (int v = 0; v < vecs; ++v)
+                bv[v] = _mm512_loadu_ps(bp + 16 * v);
+            for (int r = 0; r < mr; ++r) {
+                const __m512 av = _mm512_set1_ps(ap[r]);
+                for (int v = 0; v < vecs; ++v)
+                    acc[r][v] = _mm512_fmadd_ps(av, bv[v], acc[r][v]);
+            }
+        }
+        store_tile(acc, c, ldc, rows, cols, accumulate);
+    }
+};
+
+/// Columns [j0, j1) of C (+)= A·B on the calling thread with `Kernel`'s packing and micro-kernel
+/// (BLIS's loops: nc columns, kc deep, mc rows, then nr × mr tiles), into per-thread buffers.
+template <class Kernel>
+void blocked_gemm(int m, std::int64_t j0, std::int64_t j1, int k, const float* a, std::int64_t lda,
+                  const GemmB& b, float* c, std::int64_t ldc, bool accumulate) {
+    using Packed = typename Kernel::Packed;
+    constexpr int per = Kernel::k_per_element;
+    thread_local std::vector<Packed> a_pack(std::size_t(mc) * (kc / per));
+    thread_local std::vector<Packed> b_pack(std::size_t(kc / per) * (nc + nr));
     for (std::int64_t jc = j0; jc < j1; jc += nc) {
         const int ncur = int(std::min<std::int64_t>(nc, j1 - jc));
         for (int pc = 0; pc < k; pc += kc) {
-            const int kcur = std::min(kc, k - pc);
-            pack_b(b, pc, kcur, jc, ncur, b_pack.data());
+            const int kcur = std::min(kc, k - pc), depth = (kcur + per - 1) / per;
+            Kernel::pack_b(b, pc, kcur, jc, ncur, b_pack.data());
             for (int ic = 0; ic < m; ic += mc) {
                 const int mcur = std::min(mc, m - ic);
-                pack_a(mcur, kcur, a + ic * lda + pc, lda, a_pack.data());
+                Kernel::pack_a(mcur, kcur, a + ic * lda + pc, lda, a_pack.data());
                 for (int jr = 0; jr < ncur; jr += nr)
                     for (int ir = 0; ir < mcur; ir += mr)
-                        micro_kernel(kcur, a_pack.data() + std::int64_t(ir) * kcur,
-                                     b_pack.data() + std::int64_t(jr) * kcur,
-                                     c + (ic + ir) * ldc + jc + jr, ldc, std::min(mr, mcur - ir),
-                                     std::min(nr, ncur - jr), accumulate || pc > 0);
+                        Kernel::micro_kernel(depth, a_pack.data() + std::int64_t(ir) * depth,
+                                             b_pack.data() + std::int64_t(jr) * depth,
+                                             c + (ic + ir) * ldc + jc + jr, ldc,
+                                             std::min(mr, mcur - ir), std::min(nr, ncur - jr),
+                                             accumulate || pc > 0);
             }
         }
     }
 }
-} // namespace avx512
-#endif
-
 #if defined(__AVX512BF16__)
-/// The blocked GEMM with bf16 operands: the same loops and 6×64 register tile as avx512::, but
-/// A and B are packed as pairs of consecutive k (two bf16 in one 32-bit lane, the even k in the
-/// low half), and each vdpbf16ps step adds two products per lane. kc counts k (128 pairs).
-namespace avx512_bf16 {
-inline constexpr int mr = tile_rows, nr = tile_cols, kc = 256, mc = 240, nc = 3072;
-
 /// bf16 bits of x rounded to nearest even (NaN stays NaN), as vcvtneps2bf16.
 [[nodiscard]] inline std::uint32_t to_bf16(float x) noexcept {
     std::uint32_t u = 0;
@@ -248,121 +269,92 @@ inline constexpr int mr = tile_rows, nr = tile_cols, kc = 256, mc = 240, nc = 30
     return (u + 0x7fffu + ((u >> 16) & 1u)) >> 16;
 }
 
-/// Rows [0, m) × cols [0, k) of A into mr-row panels of k pairs, zero rows past m and a zero
-/// high half past an odd k.
-inline void pack_a(int m, int k, const float* a, std::int64_t lda, std::uint32_t* dst) noexcept {
-    for (int i = 0; i < m; i += mr) {
-        const int rows = std::min(mr, m - i);
-        for (int p = 0; p < k; p += 2, dst += mr) {
-            for (int r = 0; r < rows; ++r) {
-                const float* row = a + (i + r) * lda + p;
-                dst[r] = to_bf16(row[0]) | (p + 1 < k ? to_bf16(row[1]) << 16 : 0u);
-            }
-            std::fill(dst + rows, dst + mr, 0u);
-        }
-    }
-}
+/// The bf16 kernel for blocked_gemm: the same loops and 6×64 register tile as fp32, but A and
+/// B are packed as pairs of consecutive k (two bf16 in one 32-bit lane, the even k in the low
+/// half), and each vdpbf16ps step adds two products per lane.
+struct Bf16Kernel {
+    using Packed = std::uint32_t;
+    static constexpr int k_per_element = 2;
 
-/// Rows [p0, p0 + k) × cols [j0, j0 + n) of B into nr-column panels of k pairs: lane j of a
-/// pair holds (B[p][j], B[p + 1][j]). Zero columns past n and a zero odd row past k.
-inline void pack_b(const GemmB& b, int p0, int k, std::int64_t j0, int n,
-                   std::uint32_t* dst) noexcept {
-    const float* rows[kc];
-    for (int p = 0; p < k; ++p)
-        rows[p] = b.row(p0 + p);
-    // Interleaves the 16 converted lanes of the even row (elements 0-15 of cvtne2ps) with those
-    // of the odd row (16-31).
-    alignas(64) static constexpr std::uint16_t pairs[32] = {
-        0, 16, 1, 17, 2,  18, 3,  19, 4,  20, 5,  21, 6,  22, 7,  23,
-        8, 24, 9, 25, 10, 26, 11, 27, 12, 28, 13, 29, 14, 30, 15, 31};
-    const __m512i interleave = _mm512_load_si512(pairs);
-    struct Run {
-        std::int64_t offset;
-        int at, len;
-    };
-    for (int j = 0; j < n; j += nr) {
-        const int cols = std::min(nr, n - j);
-        Run runs[nr + 1];
-        int count = 0;
-        b.for_each_run(j0 + j, cols, [&](std::int64_t offset, int at, int len) {
-            runs[count++] = {offset, at, len};
-        });
-        runs[count++] = {0, cols, nr - cols}; // zero padding
-        for (int p = 0; p < k; p += 2, dst += nr)
-            for (int r = 0; r < count; ++r) {
-                const Run& run = runs[r];
-                const bool zero = r == count - 1, odd = p + 1 < k;
-                for (int o = 0; o < run.len; o += 16) {
-                    const __mmask16 mask = simd::first_lanes(run.len - o);
-                    __m512i v = _mm512_setzero_si512();
-                    if (!zero) {
-                        const __m512 even = _mm512_maskz_loadu_ps(mask, rows[p] + run.offset + o);
-                        const __m512 next =
-                            odd ? _mm512_maskz_loadu_ps(mask, rows[p + 1] + run.offset + o)
-                                : _mm512_setzero_ps();
-                        v = _mm512_permutexvar_epi16(
-                            interleave, std::bit_cast<__m512i>(_mm512_cvtne2ps_pbh(next, even)));
-                    }
-                    _mm512_mask_storeu_epi32(dst + run.at + o, mask, v);
+    /// Rows [0, m) × cols [0, k) of A into mr-row panels of k pairs, zero rows past m and a zero
+    /// high half past an odd k.
+    static void pack_a(int m, int k, const float* a, std::int64_t lda,
+                       std::uint32_t* dst) noexcept {
+        for (int i = 0; i < m; i += mr) {
+            const int rows = std::min(mr, m - i);
+            for (int p = 0; p < k; p += 2, dst += mr) {
+                for (int r = 0; r < rows; ++r) {
+                    const float* row = a + (i + r) * lda + p;
+                    dst[r] = to_bf16(row[0]) | (p + 1 < k ? to_bf16(row[1]) << 16 : 0u);
                 }
+                std::fill(dst + rows, dst + mr, 0u);
             }
+        }
     }
-}
 
-/// C[0:rows, 0:cols] (+)= packed A panel · packed B panel over `pairs` pairs of k.
-inline void micro_kernel(int pairs, const std::uint32_t* __restrict ap,
-                         const std::uint32_t* __restrict bp, float* c, std::int64_t ldc, int rows,
-                         int cols, bool accumulate) noexcept {
-    constexpr int vecs = nr / 16;
-    __m512 acc[mr][vecs];
-    for (auto& row : acc)
-        for (auto& v : row)
-            v = _mm512_setzero_ps();
-    for (int p = 0; p < pairs; ++p, ap += mr, bp += nr) {
-        __m512bh bv[vecs];
-        for (int v = 0; v < vecs; ++v)
-            bv[v] = std::bit_cast<__m512bh>(_mm512_loadu_si512(bp + 16 * v));
-        for (int r = 0; r < mr; ++r) {
-            const __m512bh av = std::bit_cast<__m512bh>(_mm512_set1_epi32(int(ap[r])));
+    /// Rows [p0, p0 + k) × cols [j0, j0 + n) of B into nr-column panels of k pairs: lane j of a
+    /// pair holds (B[p][j], B[p + 1][j]). Zero columns past n and a zero odd row past k.
+    static void pack_b(const GemmB& b, int p0, int k, std::int64_t j0, int n,
+                       std::uint32_t* dst) noexcept {
+        const float* rows[kc];
+        for (int p = 0; p < k; ++p)
+            rows[p] = b.row(p0 + p);
+        // Interleaves the 16 converted lanes of the even row (elements 0-15 of cvtne2ps) with those
+        // of the odd row (16-31).
+        alignas(64) static constexpr std::uint16_t pairs[32] = {
+            0, 16, 1, 17, 2,  18, 3,  19, 4,  20, 5,  21, 6,  22, 7,  23,
+            8, 24, 9, 25, 10, 26, 11, 27, 12, 28, 13, 29, 14, 30, 15, 31};
+        const __m512i interleave = _mm512_load_si512(pairs);
+        for (int j = 0; j < n; j += nr) {
+            PanelRuns runs;
+            const int count = panel_runs(b, j0 + j, std::min(nr, n - j), runs);
+            for (int p = 0; p < k; p += 2, dst += nr)
+                for (int r = 0; r < count; ++r) {
+                    const Run& run = runs[r];
+                    const bool zero = r == count - 1, odd = p + 1 < k;
+                    for (int o = 0; o < run.len; o += 16) {
+                        const __mmask16 mask = simd::first_lanes(run.len - o);
+                        __m512i v = _mm512_setzero_si512();
+                        if (!zero) {
+                            const __m512 even =
+                                _mm512_maskz_loadu_ps(mask, rows[p] + run.offset + o);
+                            const __m512 next =
+                                odd ? _mm512_maskz_loadu_ps(mask, rows[p + 1] + run.offset + o)
+                                    : _mm512_setzero_ps();
+                            v = _mm512_permutexvar_epi16(
+                                interleave,
+                                std::bit_cast<__m512i>(_mm512_cvtne2ps_pbh(next, even)));
+                        }
+                        _mm512_mask_storeu_epi32(dst + run.at + o, mask, v);
+                    }
+                }
+        }
+    }
+
+    /// C[0:rows, 0:cols] (+)= packed A panel · packed B panel over `pairs` pairs of k.
+    static void micro_kernel(int pairs, const std::uint32_t* __restrict ap,
+                             const std::uint32_t* __restrict bp, float* c, std::int64_t ldc,
+                             int rows, int cols, bool accumulate) noexcept {
+        constexpr int vecs = nr / 16;
+        Tile acc;
+        for (auto& row : acc)
+            for (auto& v : row)
+                v = _mm512_setzero_ps();
+        for (int p = 0; p < pairs; ++p, ap += mr, bp += nr) {
+            __m512bh bv[vecs];
             for (int v = 0; v < vecs; ++v)
-                acc[r][v] = _mm512_dpbf16_ps(acc[r][v], av, bv[v]);
-        }
-    }
-    for (int r = 0; r < rows; ++r)
-        for (int v = 0; v < vecs; ++v) {
-            const __mmask16 mask = simd::first_lanes(cols - 16 * v);
-            float* dst = c + r * ldc + 16 * v;
-            const __m512 sum =
-                accumulate ? _mm512_add_ps(_mm512_maskz_loadu_ps(mask, dst), acc[r][v]) : acc[r][v];
-            _mm512_mask_storeu_ps(dst, mask, sum);
-        }
-}
-
-/// Columns [j0, j1) of C (+)= A·B on the calling thread, packing into per-thread buffers.
-inline void gemm_serial(int m, std::int64_t j0, std::int64_t j1, int k, const float* a,
-                        std::int64_t lda, const GemmB& b, float* c, std::int64_t ldc,
-                        bool accumulate) {
-    thread_local std::vector<std::uint32_t> a_pack(std::size_t(mc) * (kc / 2));
-    thread_local std::vector<std::uint32_t> b_pack(std::size_t(kc / 2) * (nc + nr));
-    for (std::int64_t jc = j0; jc < j1; jc += nc) {
-        const int ncur = int(std::min<std::int64_t>(nc, j1 - jc));
-        for (int pc = 0; pc < k; pc += kc) {
-            const int kcur = std::min(kc, k - pc), pairs = (kcur + 1) / 2;
-            pack_b(b, pc, kcur, jc, ncur, b_pack.data());
-            for (int ic = 0; ic < m; ic += mc) {
-                const int mcur = std::min(mc, m - ic);
-                pack_a(mcur, kcur, a + ic * lda + pc, lda, a_pack.data());
-                for (int jr = 0; jr < ncur; jr += nr)
-                    for (int ir = 0; ir < mcur; ir += mr)
-                        micro_kernel(pairs, a_pack.data() + std::int64_t(ir) * pairs,
-                                     b_pack.data() + std::int64_t(jr) * pairs,
-                                     c + (ic + ir) * ldc + jc + jr, ldc, std::min(mr, mcur - ir),
-                                     std::min(nr, ncur - jr), accumulate || pc > 0);
+                bv[v] = std::bit_cast<__m512bh>(_mm512_loadu_si512(bp + 16 * v));
+            for (int r = 0; r < mr; ++r) {
+                const __m512bh av = std::bit_cast<__m512bh>(_mm512_set1_epi32(int(ap[r])));
+                for (int v = 0; v < vecs; ++v)
+                    acc[r][v] = _mm512_dpbf16_ps(acc[r][v], av, bv[v]);
             }
         }
+        store_tile(acc, c, ldc, rows, cols, accumulate);
     }
-}
-} // namespace avx512_bf16
+};
+#endif
+} // namespace avx512
 #endif
 
 /// Single-threaded columns [j0, j1) of C (+)= A·B with the fastest kernel for the shape.
@@ -374,11 +366,11 @@ inline void gemm_serial(int m, std::int64_t j0, std::int64_t j1, int k, const fl
     if (m >= avx512::mr && j1 - j0 >= avx512::nr / 2 && k >= 16) {
 #if defined(__AVX512BF16__)
         if (precision == GemmPrecision::bf16) {
-            avx512_bf16::gemm_serial(m, j0, j1, k, a, lda, b, c, ldc, accumulate);
+            avx512::blocked_gemm<avx512::Bf16Kernel>(m, j0, j1, k, a, lda, b, c, ldc, accumulate);
             return;
         }
 #endif
-        avx512::gemm_serial(m, j0, j1, k, a, lda, b, c, ldc, accumulate);
+        avx512::blocked_gemm<avx512::Fp32Kernel>(m, j0, j1, k, a, lda, b, c, ldc, accumulate);
         return;
     }
 #endif
