@@ -29,6 +29,7 @@ data:
   fill_light_prob: 0.5        # half the query photos with extra bounce light in [0, 1] (on since step 42,750)
   sun_prob: 0.5               # half with sunlight through the windows in [0, 6] (on since step 49,000)
   window_light_prob: 0.5      # half with daylight from the windows in [0, 2] (on since step 49,000)
+  glass_door_prob: 0.5        # half with glass doors, a share of the doors in [0, 1] (on since step 59,000)
   queries_per_home: 4         # 2 homes x 4 queries: wrong-room negatives between them
   val_testset: validation/testset_90_10_10  # scripts/make_testset.sh 40000000 validation
 train:
