@@ -170,16 +170,15 @@ inline void apply_threads(const Args& args) {
 /// computes fp32.
 [[nodiscard]] inline tensor::GemmPrecision precision_from_args(const Args& args) {
     const std::string p = args.str("precision", "fp32");
-    if (p == "fp32")
-        return tensor::GemmPrecision::fp32;
-    if (p != "bf16")
+    const auto precision = tensor::gemm_precision_named(p);
+    if (!precision)
         throw usage_error("--precision must be fp32 or bf16, got '" + p + "'");
-    if (!tensor::bf16_gemm_available) {
+    if (*precision == tensor::GemmPrecision::bf16 && !tensor::bf16_gemm_available) {
         std::fprintf(stderr, "note: --precision bf16 needs AVX512-BF16, which this build lacks; "
                              "computing in fp32\n");
         return tensor::GemmPrecision::fp32;
     }
-    return tensor::GemmPrecision::bf16;
+    return *precision;
 }
 
 /// The files a scene argument (a folder or its annotation_3d.json) is read from.

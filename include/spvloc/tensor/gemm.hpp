@@ -11,6 +11,8 @@
 #include <cstdint>
 #include <cstring>
 #include <limits>
+#include <optional>
+#include <string_view>
 #include <vector>
 
 #include <Eigen/Core>
@@ -33,6 +35,15 @@ enum class GemmPrecision : std::uint8_t { fp32, bf16 };
 /// "fp32" or "bf16".
 [[nodiscard]] constexpr const char* gemm_precision_name(GemmPrecision p) noexcept {
     return p == GemmPrecision::bf16 ? "bf16" : "fp32";
+}
+
+/// The precision named "fp32" or "bf16", or nullopt for any other name.
+[[nodiscard]] constexpr std::optional<GemmPrecision> gemm_precision_named(std::string_view name) {
+    if (name == "fp32")
+        return GemmPrecision::fp32;
+    if (name == "bf16")
+        return GemmPrecision::bf16;
+    return std::nullopt;
 }
 
 /// Whether GemmPrecision::bf16 has its kernel in this build (AVX512-BF16 enabled, e.g. by
