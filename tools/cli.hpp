@@ -173,12 +173,11 @@ inline void apply_threads(const Args& args) {
     const auto precision = tensor::gemm_precision_named(p);
     if (!precision)
         throw usage_error("--precision must be fp32 or bf16, got '" + p + "'");
-    if (*precision == tensor::GemmPrecision::bf16 && !tensor::bf16_gemm_available) {
+    const tensor::GemmPrecision effective = tensor::effective_precision(*precision);
+    if (effective != *precision)
         std::fprintf(stderr, "note: --precision bf16 needs AVX512-BF16, which this build lacks; "
                              "computing in fp32\n");
-        return tensor::GemmPrecision::fp32;
-    }
-    return *precision;
+    return effective;
 }
 
 /// The files a scene argument (a folder or its annotation_3d.json) is read from.

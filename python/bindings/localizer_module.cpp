@@ -93,12 +93,11 @@ PyLocalizer make_localizer(const std::filesystem::path& model,
     if (positions && (grid != "global" || grid_step || height))
         throw py::value_error("positions: the references go where they are listed; grid, "
                               "grid_step and height are for a lattice");
-    if (precision_name != "fp32" && precision_name != "bf16")
+    const auto requested = tensor::gemm_precision_named(precision_name);
+    if (!requested)
         throw py::value_error("precision: expected 'fp32' or 'bf16', got '" + precision_name + "'");
     // bf16 without its kernel in this build computes fp32 (Localizer.precision says which).
-    const auto precision = precision_name == "bf16" && tensor::bf16_gemm_available
-                               ? tensor::GemmPrecision::bf16
-                               : tensor::GemmPrecision::fp32;
+    const tensor::GemmPrecision precision = tensor::effective_precision(*requested);
     std::optional<localize::ListedGrid> listed;
     if (positions) {
         listed.emplace();

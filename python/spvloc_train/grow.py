@@ -1,22 +1,31 @@
-"""Grow a training checkpoint into a deeper configuration without changing what it computes.
+"""Grow a training checkpoint into a larger configuration without changing what it computes.
 
-    PYTHONPATH=python /usr/bin/python3 -m spvloc_train.grow CHECKPOINT OUT.pt --config mini-deep \\
+    PYTHONPATH=python /usr/bin/python3 -m spvloc_train.grow CHECKPOINT OUT.pt --config mini-wide \\
         [--weights FILE.safetensors]
 
 Every tensor of the checkpoint's network (its network tensors replaced by --weights when given,
-e.g. the shipped file) is copied into the target configuration. Each residual block the target
-adds starts as the identity: its last BatchNorm has scale and shift zero, so the block adds
-nothing to its skip connection, whose input is already rectified (Net2DeeperNet; the
-zero-initialised residual of Goyal et al.). Adam's moments are carried over for every copied
-parameter, the new parameters start without state (Adam initialises them at their first
-step), and the scheduler, step and learned loss weights are kept, so a resumed run continues
-the same optimisation with more capacity (models/README.md, the capacity lever).
+e.g. the shipped file) is copied into the target configuration, which may differ from the
+source's in two ways only:
+- deeper (more residual blocks per query stage, mini-deep): each added block starts as the
+  identity: its last BatchNorm has scale and shift zero, so the block adds nothing to its skip
+  connection, whose input is already rectified (Net2DeeperNet; the zero-initialised residual
+  of Goyal et al.);
+- wider correlation (more channels C in F, the panorama feature and the correlation,
+  mini-wide): a widened tensor keeps its old entries in its leading slice, the added channels
+  keep their fresh initialisation and compute from everything, and the weights from an added
+  input channel into an old output channel start at zero, so every old channel computes what
+  it did and nothing else reads the added ones (Net2WiderNet with zero fan-out).
+Adam's moments are carried over for every copied parameter (zero for a widened tensor's added
+entries), the new parameters start without state (Adam initialises them at their first step),
+and the scheduler, step and learned loss weights are kept, so a resumed run continues the same
+optimisation with more capacity (models/README.md, the capacity levers).
 """
 
 from __future__ import annotations
 
 import argparse
 import copy
+import dataclasses
 import sys
 
 import torch
@@ -24,22 +33,51 @@ from torch import nn
 from torchvision.models.resnet import BasicBlock
 
 from .export import is_training_only, load_weights
-from .model import CONFIGS, build_model
+from .model import CONFIGS, ModelConfig, build_model
+
+#: The configuration fields a growth may increase (the others must be equal).
+GROWABLE = ("resnet_blocks", "correlation_dim")
+
+
+def check_growth(source: ModelConfig, target: ModelConfig) -> None:
+    """Raises ValueError unless target is source with more residual blocks per query stage
+    and/or a wider correlation."""
+    for field in dataclasses.fields(ModelConfig):
+        a, b = getattr(source, field.name), getattr(target, field.name)
+        if field.name == "name" or a == b:
+            continue
+        grows = field.name in GROWABLE and all(
+            y >= x for x, y in zip(*((a, b) if isinstance(a, tuple) else ((a,), (b,)))))
+        if not grows:
+            raise ValueError(f"configuration {target.name!r} is not a growth of {source.name!r}: "
+                             f"{field.name} {a} -> {b} (a growth adds residual blocks or "
+                             "correlation channels only)")
+
+
+def _widened(old: torch.Tensor, fresh: torch.Tensor, key: str) -> torch.Tensor:
+    """fresh with old in its leading slice; a weight's added-input -> old-output block zero."""
+    if old.dim() != fresh.dim() or any(o > n for o, n in zip(old.shape, fresh.shape)):
+        raise ValueError(f"tensor {key}: shape {tuple(old.shape)} in the source, "
+                         f"{tuple(fresh.shape)} in the target configuration")
+    out = fresh.clone()
+    out[tuple(slice(0, n) for n in old.shape)] = old
+    if old.dim() >= 2:
+        out[: old.shape[0], old.shape[1]:] = 0
+    return out
 
 
 def grow_state(source: nn.Module, target: nn.Module) -> None:
-    """Copies source's state into target, a configuration with more residual blocks; the blocks
-    without a counterpart become identities. Raises ValueError for any other difference."""
+    """Copies source's state into target, a growth of its configuration (check_growth): blocks
+    without a counterpart become identities, widened tensors keep the old channels' function."""
+    check_growth(source.config, target.config)
     src = source.state_dict()
     new_blocks = [name for name, m in target.named_modules()
                   if isinstance(m, BasicBlock) and f"{name}.conv1.weight" not in src]
     state = target.state_dict()
     for key, value in state.items():
         if key in src:
-            if src[key].shape != value.shape:
-                raise ValueError(f"tensor {key}: shape {tuple(src[key].shape)} in the source, "
-                                 f"{tuple(value.shape)} in the target configuration")
-            value.copy_(src[key])
+            value.copy_(src[key] if src[key].shape == value.shape
+                        else _widened(src[key], value, key))
         elif not any(key.startswith(block + ".") for block in new_blocks):
             raise ValueError(f"tensor {key} of the target has no source and is in no new "
                              "residual block: not a growth of the source configuration")
@@ -54,17 +92,25 @@ def grow_state(source: nn.Module, target: nn.Module) -> None:
 
 
 def grow_optimizer(opt_state: dict, source: nn.Module, target: nn.Module) -> dict:
-    """Adam's state_dict for target's parameters: each copied parameter keeps its moments, the
-    new ones have none."""
+    """Adam's state_dict for target's parameters: each copied parameter keeps its moments (a
+    widened one zero-padded), the new ones have none."""
     src_index = {name: i for i, (name, _) in enumerate(source.named_parameters())}
-    names = [name for name, _ in target.named_parameters()]
+    params = list(target.named_parameters())
     out = copy.deepcopy(opt_state)
     if len(out["param_groups"]) != 1:
         raise ValueError("optimizer: expected one parameter group")
-    out["param_groups"][0]["params"] = list(range(len(names)))
-    out["state"] = {i: copy.deepcopy(opt_state["state"][src_index[n]])
-                    for i, n in enumerate(names)
-                    if n in src_index and src_index[n] in opt_state["state"]}
+    out["param_groups"][0]["params"] = list(range(len(params)))
+    out["state"] = {}
+    for i, (name, param) in enumerate(params):
+        if name not in src_index or src_index[name] not in opt_state["state"]:
+            continue
+        moments = copy.deepcopy(opt_state["state"][src_index[name]])
+        for key in ("exp_avg", "exp_avg_sq"):
+            if moments[key].shape != param.shape:
+                padded = torch.zeros(param.shape, dtype=moments[key].dtype)
+                padded[tuple(slice(0, n) for n in moments[key].shape)] = moments[key]
+                moments[key] = padded
+        out["state"][i] = moments
     return out
 
 

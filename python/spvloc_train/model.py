@@ -132,7 +132,12 @@ MINI = ModelConfig(
 #: grown from a mini file without changing its outputs (spvloc_train.grow).
 MINI_DEEP = dataclasses.replace(MINI, name="mini-deep", resnet_blocks=(2, 2, 2, 2))
 
-CONFIGS: Dict[str, ModelConfig] = {c.name: c for c in (PAPER, RESNET18, MINI, MINI_DEEP)}
+#: The mini model with a 128-channel correlation (F, panorama feature, correlation): the model
+#: issue's width lever, grown from a mini file without changing its outputs (spvloc_train.grow).
+MINI_WIDE = dataclasses.replace(MINI, name="mini-wide", correlation_dim=128)
+
+CONFIGS: Dict[str, ModelConfig] = {
+    c.name: c for c in (PAPER, RESNET18, MINI, MINI_DEEP, MINI_WIDE)}
 
 
 def get_config(config: str) -> ModelConfig:

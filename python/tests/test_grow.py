@@ -1,5 +1,6 @@
-"""spvloc_train.grow: a mini checkpoint grown into mini-deep computes the same outputs, keeps
-Adam's moments for every copied parameter, and anything but a growth is refused."""
+"""spvloc_train.grow: a mini checkpoint grown into mini-deep (deeper) or mini-wide (a wider
+correlation) computes the same outputs, keeps Adam's moments for every copied parameter, its
+added parts train, and anything but a growth is refused."""
 
 import pytest
 import torch
@@ -28,39 +29,53 @@ def _trained_checkpoint():
                 scheduler=sched.state_dict(), step=2, best=None, config=cfg), b
 
 
-def test_grown_network_computes_the_same_outputs():
+#: What each growth's outputs may differ by: nothing where a block adds exact zeros; float
+#: rounding where a widened convolution sums more (zero) terms in another order.
+GROWTHS = [("mini-deep", 0.0), ("mini-wide", 1e-5)]
+
+
+@pytest.mark.parametrize("config,tol", GROWTHS)
+@pytest.mark.parametrize("mode", ["eval", "train"])
+def test_grown_network_computes_the_same_outputs(config, tol, mode):
     ck, b = _trained_checkpoint()
-    grown = grow_checkpoint(ck, "mini-deep")
-    assert grown["config"]["model"] == "mini-deep" and grown["step"] == 2
-    mini, deep = build_model("mini"), build_model("mini-deep")
+    grown = grow_checkpoint(ck, config)
+    assert grown["config"]["model"] == config and grown["step"] == 2
+    mini, big = build_model("mini"), build_model(config)
     mini.load_state_dict(ck["model"])
-    deep.load_state_dict(grown["model"])
-    assert sum(p.numel() for p in deep.parameters()) > sum(p.numel() for p in mini.parameters())
-    with torch.no_grad():
-        a = train_mod.forward_batch(mini.eval(), b)
-        d = train_mod.forward_batch(deep.eval(), b)
+    big.load_state_dict(grown["model"])
+    assert sum(p.numel() for p in big.parameters()) > sum(p.numel() for p in mini.parameters())
+    with torch.no_grad():  # train mode: BatchNorm normalises with the batch's statistics
+        a = train_mod.forward_batch(getattr(mini, mode)(), b)
+        d = train_mod.forward_batch(getattr(big, mode)(), b)
     assert set(d) == set(a)
-    for key in a:  # bit-identical: every new block adds exactly zero
-        torch.testing.assert_close(d[key], a[key], rtol=0, atol=0, msg=key)
+    for key in a:
+        torch.testing.assert_close(d[key], a[key], rtol=tol, atol=tol, msg=key)
 
 
-def test_grown_optimizer_keeps_the_moments_of_copied_parameters():
+@pytest.mark.parametrize("config", [c for c, _ in GROWTHS])
+def test_grown_optimizer_keeps_the_moments_of_copied_parameters(config):
     ck, _ = _trained_checkpoint()
-    grown = grow_checkpoint(ck, "mini-deep")
+    grown = grow_checkpoint(ck, config)
     mini_names = [n for n, _ in build_model("mini").named_parameters()]
-    deep_names = [n for n, _ in build_model("mini-deep").named_parameters()]
+    big = build_model(config)
     state = grown["optimizer"]["state"]
-    assert grown["optimizer"]["param_groups"][0]["params"] == list(range(len(deep_names)))
-    for i, name in enumerate(deep_names):
+    params = list(big.named_parameters())
+    assert grown["optimizer"]["param_groups"][0]["params"] == list(range(len(params)))
+    widened = 0
+    for i, (name, param) in enumerate(params):
         if name in mini_names:
-            old = ck["optimizer"]["state"][mini_names.index(name)]
-            torch.testing.assert_close(state[i]["exp_avg_sq"], old["exp_avg_sq"])
+            old = ck["optimizer"]["state"][mini_names.index(name)]["exp_avg_sq"]
+            assert state[i]["exp_avg_sq"].shape == param.shape
+            lead = tuple(slice(0, n) for n in old.shape)
+            torch.testing.assert_close(state[i]["exp_avg_sq"][lead], old)
+            assert float(state[i]["exp_avg_sq"].sum()) == pytest.approx(float(old.sum()))
+            widened += old.shape != param.shape
         else:
             assert i not in state  # a new block: Adam starts its state at the first step
-    # The grown checkpoint resumes: the optimizer accepts the state for the deeper network.
-    deep = build_model("mini-deep")
-    deep.load_state_dict(grown["model"])
-    torch.optim.Adam(deep.parameters()).load_state_dict(grown["optimizer"])
+    assert widened == (17 if config == "mini-wide" else 0)  # 13 correlation, 4 c1/n1
+    # The grown checkpoint resumes: the optimizer accepts the state for the larger network.
+    big.load_state_dict(grown["model"])
+    torch.optim.Adam(big.parameters()).load_state_dict(grown["optimizer"])
 
 
 def test_grown_blocks_train():
@@ -74,10 +89,27 @@ def test_grown_blocks_train():
     assert float(bn2.weight.abs().max()) == 0 and float(bn2.weight.grad.abs().sum()) > 0
 
 
+def test_widened_channels_train():
+    """The added correlation channels are read at once: the zero weights from them into old
+    channels (r1/r2/r3, f_conv) get a gradient at the first step."""
+    ck, b = _trained_checkpoint()
+    wide = build_model("mini-wide").train()
+    wide.load_state_dict(grow_checkpoint(ck, "mini-wide")["model"])
+    out = train_mod.forward_batch(wide, b)
+    wide.gnn_loss(train_mod.batch_losses(wide, wide.gnn_loss, b, out, True)).backward()
+    correlation = wide.bounding_box_decoder.correlation_model
+    for conv in (correlation.r1_conv.conv, correlation.r3_conv.conv, correlation.f_conv1.conv):
+        added = slice(64, 128)
+        assert float(conv.weight[:32, added].abs().max()) == 0
+        assert float(conv.weight.grad[:32, added].abs().sum()) > 0
+
+
 def test_anything_but_a_growth_is_refused():
-    with pytest.raises(ValueError, match="shape"):
-        grow_state(build_model("mini"), build_model("resnet18"))  # wider, not deeper
+    with pytest.raises(ValueError, match="query_size 128 -> 256"):
+        grow_state(build_model("mini"), build_model("resnet18"))  # another query width
     with pytest.raises(ValueError, match="not a growth"):
         grow_state(build_model("mini"), build_model("paper"))  # another backbone
-    with pytest.raises(ValueError, match="lacks"):
+    with pytest.raises(ValueError, match="resnet_blocks"):
         grow_state(build_model("mini-deep"), build_model("mini"))
+    with pytest.raises(ValueError, match="correlation_dim 128 -> 64"):
+        grow_state(build_model("mini-wide"), build_model("mini"))

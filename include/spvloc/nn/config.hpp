@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 /// @file Compile-time network configurations (docs/networks.md): query-backbone policies, head
-/// widths, the presets paper, resnet18, mini and mini-deep, and their one list (ShippedConfigs,
-/// dispatch).
+/// widths, the presets paper, resnet18, mini, mini-deep and mini-wide, and their one list
+/// (ShippedConfigs, dispatch).
 #pragma once
 
 #include <array>
@@ -105,6 +105,21 @@ struct MiniDeepConfig {
     static constexpr HeadSpec head = MiniConfig::head;
 };
 
+/// The mini model with a 128-channel correlation (F, panorama feature, correlation: the model
+/// issue's width lever), grown from a mini file without changing its outputs
+/// (`python -m spvloc_train.grow`).
+struct MiniWideConfig {
+    static constexpr std::string_view name = "mini-wide";
+    using query_backbone = MiniConfig::query_backbone;
+    static constexpr int query_size = MiniConfig::query_size;
+    static constexpr DenseNetSpec pano = MiniConfig::pano;
+    static constexpr HeadSpec head = [] {
+        HeadSpec h = MiniConfig::head;
+        h.corr_dim = 128;
+        return h;
+    }();
+};
+
 /// Tensor sizes every configuration shares: the semantic panorama input, its feature map, the
 /// heads' grid and the query's correlation feature and kernel.
 struct NetworkSizes {
@@ -136,9 +151,10 @@ template <NetworkConfig... C> struct ConfigList {};
 
 /// The shipped configurations, in one place: every name-to-type switch (dispatch) and every
 /// list of names (shipped_config_names) is made from it.
-using ShippedConfigs = ConfigList<PaperConfig, ResNet18Config, MiniConfig, MiniDeepConfig>;
+using ShippedConfigs =
+    ConfigList<PaperConfig, ResNet18Config, MiniConfig, MiniDeepConfig, MiniWideConfig>;
 
-/// The shipped configurations' names, "paper, resnet18, mini, mini-deep".
+/// The shipped configurations' names, "paper, resnet18, mini, mini-deep, mini-wide".
 [[nodiscard]] inline std::string shipped_config_names() {
     return []<class... C>(ConfigList<C...>) {
         std::string out;
@@ -170,7 +186,7 @@ decltype(auto) dispatch_in(ConfigList<First, Rest...>, std::string_view name, Fn
 
 /// Calls `fn.template operator()<Config>()` with the shipped configuration named `name` and
 /// returns its result (the same type for every configuration). Throws config_error "`what`
-/// 'name' is not one of paper, resnet18, mini, mini-deep" for another name.
+/// 'name' is not one of paper, resnet18, mini, mini-deep, mini-wide" for another name.
 template <class Fn>
 decltype(auto) dispatch(std::string_view name, Fn&& fn, const std::string& what = "configuration") {
     return detail::dispatch_in(ShippedConfigs{}, name, fn, what);

@@ -55,6 +55,12 @@ inline constexpr bool bf16_gemm_available =
     false;
 #endif
 
+/// What gemm() computes when asked for `p` in this build: bf16 without its kernel
+/// (bf16_gemm_available) is fp32. Callers report this, not what was asked.
+[[nodiscard]] constexpr GemmPrecision effective_precision(GemmPrecision p) noexcept {
+    return p == GemmPrecision::bf16 && !bf16_gemm_available ? GemmPrecision::fp32 : p;
+}
+
 /// Read-only k×n right-hand side of a GEMM, possibly virtual: element (p, j) lies at
 /// row(p)[(j / group_cols)·group_stride + j % group_cols]. A row-major matrix has
 /// row(p) = data + p·ld and one group of columns. A stride-1 convolution's implicit im2col
