@@ -106,6 +106,55 @@ TEST_SUITE("tensor") {
         CHECK(eigen == want);
     }
 
+    TEST_CASE("tensor/gemm: A packed once (PackedA) gives the bits of A packed at every call") {
+        using spvloc::tensor::GemmPrecision;
+        using spvloc::tensor::PackedA;
+        // Tall products split by rows over threads (row offsets into the packed panels), wide
+        // ones by columns; k straddles the 256-deep slices (an odd last slice for bf16), m the
+        // 240-row blocks.
+        struct Case {
+            int m, n, k;
+        };
+        const Case cases[] = {{7, 65, 17}, {250, 63, 301}, {64, 700, 520}, {500, 40, 27}};
+        const int threads_before = spvloc::thread_count();
+        for (const GemmPrecision precision : {GemmPrecision::fp32, GemmPrecision::bf16})
+            for (const int threads : {1, 2})
+                for (const auto& [m, n, k] : cases) {
+                    spvloc::set_thread_count(threads);
+                    std::vector<float> a(std::size_t(m * k)), b(std::size_t(k * n));
+                    for (std::size_t i = 0; i < a.size(); ++i)
+                        a[i] = std::sin(float(i) * 0.37f);
+                    for (std::size_t i = 0; i < b.size(); ++i)
+                        b[i] = std::cos(float(i) * 0.11f);
+                    const PackedA packed(m, k, a.data(), k, precision);
+                    CHECK(packed.precision() == spvloc::tensor::effective_precision(precision));
+                    std::vector<float> want(std::size_t(m * n)), got(want.size()),
+                        other(want.size());
+                    spvloc::tensor::gemm(m, n, k, a.data(), k, b.data(), n, want.data(), n, false,
+                                         precision);
+                    spvloc::tensor::gemm(m, n, k, a.data(), k, b.data(), n, got.data(), n, false,
+                                         precision, &packed);
+                    CAPTURE(m);
+                    CAPTURE(n);
+                    CAPTURE(k);
+                    CAPTURE(threads);
+                    CAPTURE(spvloc::tensor::gemm_precision_name(precision));
+                    CHECK(std::memcmp(got.data(), want.data(), got.size() * sizeof(float)) == 0);
+                    // A pack of another shape or precision is not used.
+                    const GemmPrecision another = precision == GemmPrecision::fp32
+                                                      ? GemmPrecision::bf16
+                                                      : GemmPrecision::fp32;
+                    const PackedA wrong_precision(m, k, a.data(), k, another);
+                    CHECK(packed.fits(m, k, precision) == PackedA::available);
+                    CHECK_FALSE(packed.fits(m - 1, k, precision));
+                    CHECK_FALSE(packed.fits(m, k + 1, precision));
+                    spvloc::tensor::gemm(m, n, k, a.data(), k, b.data(), n, other.data(), n, false,
+                                         precision, &wrong_precision);
+                    CHECK(std::memcmp(other.data(), want.data(), got.size() * sizeof(float)) == 0);
+                }
+        spvloc::set_thread_count(threads_before);
+    }
+
     TEST_CASE("tensor/gemm: bf16 rounds both operands to bfloat16 and accumulates in fp32") {
         using spvloc::tensor::GemmPrecision;
         const auto bf16 = [](float x) { // round to nearest even, as the kernel

@@ -6,6 +6,7 @@
 #include <cstddef>
 #include <memory>
 #include <new>
+#include <unordered_map>
 
 #include <spvloc/core/assert.hpp>
 #include <spvloc/tensor/gemm.hpp>
@@ -55,7 +56,23 @@ class Workspace {
     /// How the convolutions computed in this workspace multiply (tensor::GemmPrecision; fp32
     /// unless the network's owner opts in to bf16).
     [[nodiscard]] tensor::GemmPrecision precision() const noexcept { return precision_; }
-    void set_precision(tensor::GemmPrecision p) noexcept { precision_ = p; }
+    void set_precision(tensor::GemmPrecision p) {
+        if (p != precision_)
+            packed_.clear();
+        precision_ = p;
+    }
+
+    /// `weight` (m×k, row-major: a convolution's [out, in·k·k]) packed for the blocked GEMM in
+    /// this workspace's precision: packed at its first use and kept, since a network's weights
+    /// neither move nor change once bound (tensor::PackedA). Null while planning.
+    [[nodiscard]] const tensor::PackedA* packed(const float* weight, int m, int k) {
+        if (planning())
+            return nullptr;
+        auto [it, inserted] = packed_.try_emplace(weight);
+        if (inserted || !it->second.fits(m, k, precision_))
+            it->second = tensor::PackedA(m, k, weight, k, precision_);
+        return &it->second;
+    }
 
   private:
     struct Deleter {
@@ -66,6 +83,7 @@ class Workspace {
     std::size_t top_ = 0;
     tensor::GemmPrecision precision_ = tensor::GemmPrecision::fp32;
     std::size_t peak_ = 0;
+    std::unordered_map<const float*, tensor::PackedA> packed_;
 };
 
 /// Restores the workspace top when it goes out of scope.

@@ -13,6 +13,7 @@
 #include <limits>
 #include <optional>
 #include <string_view>
+#include <type_traits>
 #include <vector>
 
 #include <Eigen/Core>
@@ -250,9 +251,12 @@ struct Fp32Kernel {
 
 /// Columns [j0, j1) of C (+)= A·B on the calling thread with `Kernel`'s packing and micro-kernel
 /// (BLIS's loops: nc columns, kc deep, mc rows, then nr × mr tiles), into per-thread buffers.
-template <class Kernel>
+/// `packed(pc, i)`, when given, returns A's panel of rows [i, i + mr) in the kc slice at pc,
+/// packed once beforehand (PackedA), instead of packing A here.
+template <class Kernel, class PackedPanels>
 void blocked_gemm(int m, std::int64_t j0, std::int64_t j1, int k, const float* a, std::int64_t lda,
-                  const GemmB& b, float* c, std::int64_t ldc, bool accumulate) {
+                  const GemmB& b, float* c, std::int64_t ldc, bool accumulate,
+                  const PackedPanels& packed) {
     using Packed = typename Kernel::Packed;
     constexpr int per = Kernel::k_per_element;
     thread_local std::vector<Packed> a_pack(std::size_t(mc) * (kc / per));
@@ -264,10 +268,14 @@ void blocked_gemm(int m, std::int64_t j0, std::int64_t j1, int k, const float* a
             Kernel::pack_b(b, pc, kcur, jc, ncur, b_pack.data());
             for (int ic = 0; ic < m; ic += mc) {
                 const int mcur = std::min(mc, m - ic);
-                Kernel::pack_a(mcur, kcur, a + ic * lda + pc, lda, a_pack.data());
+                const Packed* ap = packed(pc, ic);
+                if (!ap) {
+                    Kernel::pack_a(mcur, kcur, a + ic * lda + pc, lda, a_pack.data());
+                    ap = a_pack.data();
+                }
                 for (int jr = 0; jr < ncur; jr += nr)
                     for (int ir = 0; ir < mcur; ir += mr)
-                        Kernel::micro_kernel(depth, a_pack.data() + std::int64_t(ir) * depth,
+                        Kernel::micro_kernel(depth, ap + std::int64_t(ir) * depth,
                                              b_pack.data() + std::int64_t(jr) * depth,
                                              c + (ic + ir) * ldc + jc + jr, ldc,
                                              std::min(mr, mcur - ir), std::min(nr, ncur - jr),
@@ -374,24 +382,119 @@ struct Bf16Kernel {
 } // namespace avx512
 #endif
 
-/// Single-threaded columns [j0, j1) of C (+)= A·B with the fastest kernel for the shape.
+} // namespace detail
+
+/// A GEMM's left operand (m×k) packed once for the blocked kernel in one precision: per kc-deep
+/// slice of k, every mr-row panel k-major (bf16: k pairs), the layout the blocked GEMM
+/// otherwise packs at every call, for every nc block of columns and every thread. A network
+/// packs each convolution's weights once (nn::Workspace::packed). Empty where the blocked
+/// kernel is not built (no AVX-512) or lacks the precision (bf16 without AVX512-BF16).
+class PackedA {
+  public:
+    PackedA() = default;
+    PackedA(int m, int k, const float* a, std::int64_t lda, GemmPrecision precision)
+        : m_(m), k_(k), precision_(effective_precision(precision)) {
+#if defined(__AVX512F__)
+        if (precision_ == GemmPrecision::fp32)
+            pack<detail::avx512::Fp32Kernel>(a, lda, fp32_);
+#if defined(__AVX512BF16__)
+        else
+            pack<detail::avx512::Bf16Kernel>(a, lda, bf16_);
+#endif
+#else
+        (void)a, (void)lda;
+#endif
+    }
+
+    /// Whether this build has the blocked kernel that reads packed panels (AVX-512).
+    static constexpr bool available =
+#if defined(__AVX512F__)
+        true;
+#else
+        false;
+#endif
+
+    /// Whether it holds A packed for a GEMM of this shape and precision.
+    [[nodiscard]] bool fits(int m, int k, GemmPrecision precision) const noexcept {
+        return (!fp32_.empty() || !bf16_.empty()) && m == m_ && k == k_ &&
+               effective_precision(precision) == precision_;
+    }
+    [[nodiscard]] GemmPrecision precision() const noexcept {
+        return precision_;
+    }
+
+    /// The panel of rows [i, i + mr) (i a multiple of mr) in the kc slice of k at pc.
+    template <class Packed> [[nodiscard]] const Packed* panel(int pc, int i) const noexcept {
+        const auto& data = [&]() -> const std::vector<Packed>& {
+            if constexpr (std::is_same_v<Packed, float>)
+                return fp32_;
+            else
+                return bf16_;
+        }();
+        return data.data() + slice_offset_[std::size_t(pc / slice_k)] +
+               std::int64_t(i) * slice_depth(pc);
+    }
+
+  private:
+#if defined(__AVX512F__)
+    static constexpr int slice_k = detail::avx512::kc, panel_rows = detail::avx512::mr;
+#else
+    static constexpr int slice_k = 1, panel_rows = 1;
+#endif
+    /// Packed elements per row in the slice at pc (k pairs in bf16).
+    [[nodiscard]] int slice_depth(int pc) const noexcept {
+        const int per = precision_ == GemmPrecision::bf16 ? 2 : 1;
+        return (std::min(slice_k, k_ - pc) + per - 1) / per;
+    }
+    template <class Kernel, class Packed>
+    void pack(const float* a, std::int64_t lda, std::vector<Packed>& data) {
+        const std::int64_t rows = (m_ + panel_rows - 1) / panel_rows * panel_rows;
+        std::int64_t size = 0;
+        for (int pc = 0; pc < k_; pc += slice_k) {
+            slice_offset_.push_back(size);
+            size += rows * slice_depth(pc);
+        }
+        data.resize(std::size_t(size));
+        for (int pc = 0, s = 0; pc < k_; pc += slice_k, ++s)
+            Kernel::pack_a(m_, std::min(slice_k, k_ - pc), a + pc, lda,
+                           data.data() + slice_offset_[std::size_t(s)]);
+    }
+
+    int m_ = 0, k_ = 0;
+    GemmPrecision precision_ = GemmPrecision::fp32;
+    std::vector<float> fp32_;
+    std::vector<std::uint32_t> bf16_;
+    std::vector<std::int64_t> slice_offset_;
+};
+
+namespace detail {
+/// Single-threaded columns [j0, j1) of C (+)= A·B with the fastest kernel for the shape. A's
+/// rows are rows [row0, row0 + m) of `packed` when that fits (row0 a multiple of the tile rows).
 inline void gemm_serial(int m, std::int64_t j0, std::int64_t j1, int k, const float* a,
                         std::int64_t lda, const GemmB& b, float* c, std::int64_t ldc,
-                        bool accumulate, GemmPrecision precision = GemmPrecision::fp32) {
+                        bool accumulate, GemmPrecision precision = GemmPrecision::fp32,
+                        const PackedA* packed = nullptr, int row0 = 0) {
 #if defined(__AVX512F__)
     // Packing costs O(mk + kn); below these sizes it outweighs the faster kernel.
     if (m >= avx512::mr && j1 - j0 >= avx512::nr / 2 && k >= 16) {
+        const auto run = [&]<class Kernel>() {
+            using Packed = typename Kernel::Packed;
+            const auto panels = [&](int pc, int i) -> const Packed* {
+                return packed ? packed->panel<Packed>(pc, row0 + i) : nullptr;
+            };
+            avx512::blocked_gemm<Kernel>(m, j0, j1, k, a, lda, b, c, ldc, accumulate, panels);
+        };
 #if defined(__AVX512BF16__)
         if (precision == GemmPrecision::bf16) {
-            avx512::blocked_gemm<avx512::Bf16Kernel>(m, j0, j1, k, a, lda, b, c, ldc, accumulate);
+            run.template operator()<avx512::Bf16Kernel>();
             return;
         }
 #endif
-        avx512::blocked_gemm<avx512::Fp32Kernel>(m, j0, j1, k, a, lda, b, c, ldc, accumulate);
+        run.template operator()<avx512::Fp32Kernel>();
         return;
     }
 #endif
-    (void)precision;
+    (void)precision, (void)packed, (void)row0;
     gemm_eigen(m, j0, j1, k, a, lda, b, c, ldc, accumulate);
 }
 
@@ -404,19 +507,22 @@ inline void gemm_serial(int m, std::int64_t j0, std::int64_t j1, int k, const fl
 
 /// C (m×n, row stride ldc) = A (m×k, lda) · B (k×n), or C += A·B when `accumulate`. Row-major.
 /// Split over parallel_for by columns when the product is wide, by rows when it is tall; every
-/// part runs single-threaded.
+/// part runs single-threaded. `packed`, when it fits (PackedA::fits), is A packed beforehand,
+/// and the blocked kernel reads it instead of packing A.
 inline void gemm(int m, std::int64_t n, int k, const float* a, std::int64_t lda, const GemmB& b,
                  float* c, std::int64_t ldc, bool accumulate = false,
-                 GemmPrecision precision = GemmPrecision::fp32) {
+                 GemmPrecision precision = GemmPrecision::fp32, const PackedA* packed = nullptr) {
     if (m == 0 || n == 0)
         return;
+    if (packed && !packed->fits(m, k, precision))
+        packed = nullptr;
     const int threads = thread_count();
     constexpr int col_align = detail::tile_cols, row_align = detail::tile_rows;
     if (threads > 1 && n >= 4 * col_align && n >= m) {
         const std::int64_t chunk = detail::split_chunk(n, threads, col_align);
         parallel_for(0, (n + chunk - 1) / chunk, [&](std::int64_t p) {
             detail::gemm_serial(m, p * chunk, std::min(n, (p + 1) * chunk), k, a, lda, b, c, ldc,
-                                accumulate, precision);
+                                accumulate, precision, packed);
         });
         return;
     }
@@ -425,18 +531,19 @@ inline void gemm(int m, std::int64_t n, int k, const float* a, std::int64_t lda,
         parallel_for(0, (m + chunk - 1) / chunk, [&](std::int64_t p) {
             const int i0 = int(p) * chunk, i1 = std::min(m, i0 + chunk);
             detail::gemm_serial(i1 - i0, 0, n, k, a + i0 * lda, lda, b, c + i0 * ldc, ldc,
-                                accumulate, precision);
+                                accumulate, precision, packed, i0);
         });
         return;
     }
-    detail::gemm_serial(m, 0, n, k, a, lda, b, c, ldc, accumulate, precision);
+    detail::gemm_serial(m, 0, n, k, a, lda, b, c, ldc, accumulate, precision, packed);
 }
 
 /// C (m×n, ldc) = A (m×k, lda) · B (k×n, ldb) for plain row-major B (or C += A·B).
 inline void gemm(int m, int n, int k, const float* a, std::int64_t lda, const float* b,
                  std::int64_t ldb, float* c, std::int64_t ldc, bool accumulate = false,
-                 GemmPrecision precision = GemmPrecision::fp32) {
-    gemm(m, std::int64_t(n), k, a, lda, GemmB{.data = b, .ld = ldb}, c, ldc, accumulate, precision);
+                 GemmPrecision precision = GemmPrecision::fp32, const PackedA* packed = nullptr) {
+    gemm(m, std::int64_t(n), k, a, lda, GemmB{.data = b, .ld = ldb}, c, ldc, accumulate, precision,
+         packed);
 }
 
 } // namespace spvloc::tensor

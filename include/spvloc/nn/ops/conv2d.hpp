@@ -171,7 +171,7 @@ inline void conv2d_stride1(View4<const float> in, View4<float> out, const float*
                                     .group_cols = cols,
                                     .group_stride = padded};
         tensor::gemm(cout, nb * cols, kdim, weight, kdim, shifted, c, nb * cols, false,
-                     ws.precision());
+                     ws.precision(), ws.packed(weight, cout, kdim));
         for_planes(std::int64_t(nb) * cout, std::int64_t(oh) * ow, [&](std::int64_t idx) {
             const int b = int(idx / cout), oc = int(idx % cout);
             const float* src = c + oc * nb * cols + b * cols;
@@ -214,7 +214,8 @@ inline void conv2d(View4<const float> in, View4<float> out, const float* weight,
             for (int g = 0; g < s.groups; ++g)
                 tensor::gemm(cout_g, int(ohw), int(kdim), weight + g * cout_g * kdim, kdim,
                              in.plane(n, g * cin_g), ohw, out.plane(n, g * cout_g), ohw, false,
-                             ws.precision());
+                             ws.precision(),
+                             ws.packed(weight + g * cout_g * kdim, cout_g, int(kdim)));
         apply_epilogue(out, e);
         return;
     }
@@ -251,14 +252,15 @@ inline void conv2d(View4<const float> in, View4<float> out, const float* weight,
                 } else {
                     detail::im2col(in, s, g * cin_g, cin_g, n0, nb, y0, y1, ow, col, cols);
                 }
+                const tensor::PackedA* packed = ws.packed(wg, cout_g, int(kdim));
                 if (!batched) {
                     tensor::gemm(cout_g, int(cols), int(kdim), wg, kdim, col, cols,
                                  out.plane(n0, g * cout_g) + std::int64_t(y0) * ow, ohw, false,
-                                 ws.precision());
+                                 ws.precision(), packed);
                     continue;
                 }
                 tensor::gemm(cout_g, int(cols), int(kdim), wg, kdim, col, cols, tmp, cols, false,
-                             ws.precision());
+                             ws.precision(), packed);
                 for_planes(std::int64_t(nb) * cout_g, ohw, [&](std::int64_t i) {
                     const int b = int(i / cout_g), oc = int(i % cout_g);
                     std::copy_n(tmp + oc * cols + b * ohw, ohw, out.plane(n0 + b, g * cout_g + oc));
