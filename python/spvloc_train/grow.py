@@ -39,6 +39,10 @@ from .model import CONFIGS, ModelConfig, build_model
 GROWABLE = ("resnet_blocks", "correlation_dim")
 
 
+def _as_tuple(value) -> tuple:
+    return value if isinstance(value, tuple) else (value,)
+
+
 def check_growth(source: ModelConfig, target: ModelConfig) -> None:
     """Raises ValueError unless target is source with more residual blocks per query stage
     and/or a wider correlation."""
@@ -47,7 +51,7 @@ def check_growth(source: ModelConfig, target: ModelConfig) -> None:
         if field.name == "name" or a == b:
             continue
         grows = field.name in GROWABLE and all(
-            y >= x for x, y in zip(*((a, b) if isinstance(a, tuple) else ((a,), (b,)))))
+            y >= x for x, y in zip(_as_tuple(a), _as_tuple(b)))
         if not grows:
             raise ValueError(f"configuration {target.name!r} is not a growth of {source.name!r}: "
                              f"{field.name} {a} -> {b} (a growth adds residual blocks or "

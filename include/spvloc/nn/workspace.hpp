@@ -64,9 +64,10 @@ class Workspace {
 
     /// `weight` (m×k, row-major: a convolution's [out, in·k·k]) packed for the blocked GEMM in
     /// this workspace's precision: packed at its first use and kept, since a network's weights
-    /// neither move nor change once bound (tensor::PackedA). Null while planning.
+    /// neither move nor change once bound (tensor::PackedA). Null while planning and where the
+    /// build has no kernel that reads packed panels.
     [[nodiscard]] const tensor::PackedA* packed(const float* weight, int m, int k) {
-        if (planning())
+        if (planning() || !tensor::PackedA::available)
             return nullptr;
         auto [it, inserted] = packed_.try_emplace(weight);
         if (inserted || !it->second.fits(m, k, precision_))
