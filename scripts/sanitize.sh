@@ -34,7 +34,7 @@ fi
 regex="^($(IFS='|'; echo "${tests[*]}"))\$"
 cd "$build"
 ctest --output-on-failure -j"$(nproc)" -R "$regex" "$@"
-if ((nn)); then # nn without the paper, ResNet-18, mini-deep and mini-wide parity cases (minutes under ASan)
+if ((nn)); then # nn without the paper, ResNet-18, mini-deep, mini-wide and mini-q256 parity cases (minutes under ASan)
   echo "nn (sanitized, mini configuration and ops):"
-  SPVLOC_PARITY_DIR="$PWD/parity" bin/spvloc_tests_nn -tce='*paper network*,*resnet18 network*,*mini-deep network*,*mini-wide network*'
+  SPVLOC_PARITY_DIR="$PWD/parity" bin/spvloc_tests_nn -tce='*paper network*,*resnet18 network*,*mini-deep network*,*mini-wide network*,*mini-q256 network*'
 fi

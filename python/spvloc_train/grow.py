@@ -1,11 +1,11 @@
-"""Grow a training checkpoint into a larger configuration without changing what it computes.
+"""Grow a training checkpoint into a larger configuration, keeping what it has learnt.
 
     PYTHONPATH=python /usr/bin/python3 -m spvloc_train.grow CHECKPOINT OUT.pt --config mini-wide \\
         [--weights FILE.safetensors]
 
 Every tensor of the checkpoint's network (its network tensors replaced by --weights when given,
 e.g. the shipped file) is copied into the target configuration, which may differ from the
-source's in two ways only:
+source's in three ways only:
 - deeper (more residual blocks per query stage, mini-deep): each added block starts as the
   identity: its last BatchNorm has scale and shift zero, so the block adds nothing to its skip
   connection, whose input is already rectified (Net2DeeperNet; the zero-initialised residual
@@ -14,7 +14,12 @@ source's in two ways only:
   mini-wide): a widened tensor keeps its old entries in its leading slice, the added channels
   keep their fresh initialisation and compute from everything, and the weights from an added
   input channel into an old output channel start at zero, so every old channel computes what
-  it did and nothing else reads the added ones (Net2WiderNet with zero fan-out).
+  it did and nothing else reads the added ones (Net2WiderNet with zero fan-out);
+- larger query (mini-q256): every query layer is convolutional and its features are resized to
+  the correlation's 7×7, so every tensor is copied unchanged. This one growth does change what
+  the network computes: it sees the photo at twice the scale (an 8×8 stride-32 feature instead
+  of 4×4), and the first steps of the resumed run adapt it (FixRes-style fine-tuning).
+The first two compute exactly what the source did (python/tests/test_grow.py).
 Adam's moments are carried over for every copied parameter (zero for a widened tensor's added
 entries), the new parameters start without state (Adam initialises them at their first step),
 and the scheduler, step and learned loss weights are kept, so a resumed run continues the same
@@ -36,7 +41,7 @@ from .export import is_training_only, load_weights
 from .model import CONFIGS, ModelConfig, build_model
 
 #: The configuration fields a growth may increase (the others must be equal).
-GROWABLE = ("resnet_blocks", "correlation_dim")
+GROWABLE = ("resnet_blocks", "correlation_dim", "query_size")
 
 
 def _as_tuple(value) -> tuple:
@@ -44,8 +49,8 @@ def _as_tuple(value) -> tuple:
 
 
 def check_growth(source: ModelConfig, target: ModelConfig) -> None:
-    """Raises ValueError unless target is source with more residual blocks per query stage
-    and/or a wider correlation."""
+    """Raises ValueError unless target is source with more residual blocks per query stage,
+    a wider correlation and/or a larger query."""
     for field in dataclasses.fields(ModelConfig):
         a, b = getattr(source, field.name), getattr(target, field.name)
         if field.name == "name" or a == b:
@@ -54,8 +59,8 @@ def check_growth(source: ModelConfig, target: ModelConfig) -> None:
             y >= x for x, y in zip(_as_tuple(a), _as_tuple(b)))
         if not grows:
             raise ValueError(f"configuration {target.name!r} is not a growth of {source.name!r}: "
-                             f"{field.name} {a} -> {b} (a growth adds residual blocks or "
-                             "correlation channels only)")
+                             f"{field.name} {a} -> {b} (a growth adds residual blocks, "
+                             "correlation channels or query pixels only)")
 
 
 def _widened(old: torch.Tensor, fresh: torch.Tensor, key: str) -> torch.Tensor:

@@ -136,8 +136,13 @@ MINI_DEEP = dataclasses.replace(MINI, name="mini-deep", resnet_blocks=(2, 2, 2, 
 #: issue's width lever, grown from a mini file without changing its outputs (spvloc_train.grow).
 MINI_WIDE = dataclasses.replace(MINI, name="mini-wide", correlation_dim=128)
 
+#: The mini model on 256² queries (the paper's query size; its stride-32 feature is 8×8 instead
+#: of 4×4): the model issue's query-size lever, started from a mini file's tensors unchanged
+#: (spvloc_train.grow).
+MINI_Q256 = dataclasses.replace(MINI, name="mini-q256", query_size=256)
+
 CONFIGS: Dict[str, ModelConfig] = {
-    c.name: c for c in (PAPER, RESNET18, MINI, MINI_DEEP, MINI_WIDE)}
+    c.name: c for c in (PAPER, RESNET18, MINI, MINI_DEEP, MINI_WIDE, MINI_Q256)}
 
 
 def get_config(config: str) -> ModelConfig:

@@ -1,6 +1,7 @@
 """spvloc_train.grow: a mini checkpoint grown into mini-deep (deeper) or mini-wide (a wider
-correlation) computes the same outputs, keeps Adam's moments for every copied parameter, its
-added parts train, and anything but a growth is refused."""
+correlation) computes the same outputs, into mini-q256 (a larger query) keeps every tensor;
+each keeps Adam's moments for every copied parameter, its added parts train, and anything but
+a growth is refused."""
 
 import pytest
 import torch
@@ -52,7 +53,7 @@ def test_grown_network_computes_the_same_outputs(config, tol, mode):
         torch.testing.assert_close(d[key], a[key], rtol=tol, atol=tol, msg=key)
 
 
-@pytest.mark.parametrize("config", [c for c, _ in GROWTHS])
+@pytest.mark.parametrize("config", [c for c, _ in GROWTHS] + ["mini-q256"])
 def test_grown_optimizer_keeps_the_moments_of_copied_parameters(config):
     ck, _ = _trained_checkpoint()
     grown = grow_checkpoint(ck, config)
@@ -104,9 +105,29 @@ def test_widened_channels_train():
         assert float(conv.weight.grad[:32, added].abs().sum()) > 0
 
 
+def test_larger_query_keeps_every_tensor_and_trains_at_its_size():
+    """mini-q256 is mini on 256² queries: the same tensors, copied bit for bit; a 256² batch
+    trains it (every output at the new size, finite losses)."""
+    ck, _ = _trained_checkpoint()
+    grown = grow_checkpoint(ck, "mini-q256")
+    assert grown["model"].keys() == ck["model"].keys()
+    for key, value in ck["model"].items():
+        assert torch.equal(grown["model"][key], value), key
+    big = build_model("mini-q256").train()
+    big.load_state_dict(grown["model"])
+    b = data_mod.OnlineBatches(data_mod.DataConfig(), 256, 2, seed=5, augment=False).batch(0)
+    assert b["query"].shape[-2:] == (256, 256)
+    out = train_mod.forward_batch(big, b)
+    assert out["layout"].shape[-2:] == (256, 256)
+    loss = big.gnn_loss(train_mod.batch_losses(big, big.gnn_loss, b, out, True))
+    assert torch.isfinite(loss)
+
+
 def test_anything_but_a_growth_is_refused():
-    with pytest.raises(ValueError, match="query_size 128 -> 256"):
-        grow_state(build_model("mini"), build_model("resnet18"))  # another query width
+    with pytest.raises(ValueError, match="query_size 256 -> 128"):
+        grow_state(build_model("mini-q256"), build_model("mini"))  # a smaller query
+    with pytest.raises(ValueError, match="query_backbone"):
+        grow_state(build_model("mini"), build_model("resnet18"))  # another query backbone
     with pytest.raises(ValueError, match="not a growth"):
         grow_state(build_model("mini"), build_model("paper"))  # another backbone
     with pytest.raises(ValueError, match="resnet_blocks"):

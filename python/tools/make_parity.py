@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Writes the parity data of docs/parity.md: seeded weights, fixed inputs and every stage output.
 
-/usr/bin/python3 python/tools/make_parity.py --config {paper,resnet18,mini,mini-deep,mini-wide} --out DIR [--panos P]
+/usr/bin/python3 python/tools/make_parity.py --config {paper,resnet18,mini,mini-deep,mini-wide,mini-q256} --out DIR [--panos P]
 writes DIR/<config>.safetensors (the state dict, float32, `num_batches_tracked` dropped, with the
 architecture metadata) and DIR/<config>_io.safetensors (inputs and stage outputs, float32).
 """

@@ -12,9 +12,11 @@ using namespace spvloc;
 
 TEST_SUITE("nn") {
     TEST_CASE("dispatch picks each shipped configuration by name and refuses another") {
-        CHECK(nn::shipped_config_names() == "paper, resnet18, mini, mini-deep, mini-wide");
+        CHECK(nn::shipped_config_names() ==
+              "paper, resnet18, mini, mini-deep, mini-wide, mini-q256");
         const auto name_of = []<class Config>() { return std::string(Config::name); };
-        for (std::string_view name : {"paper", "resnet18", "mini", "mini-deep", "mini-wide"}) {
+        for (std::string_view name :
+             {"paper", "resnet18", "mini", "mini-deep", "mini-wide", "mini-q256"}) {
             CHECK(nn::is_shipped_config(name));
             CHECK(nn::dispatch(name, name_of) == name);
         }
@@ -23,7 +25,7 @@ TEST_SUITE("nn") {
         static_assert(!nn::is_shipped_config("alexnet") && !nn::is_shipped_config(""));
         CHECK_THROWS_WITH_AS(
             (void)nn::dispatch("alexnet", name_of, "--arch"),
-            "--arch 'alexnet' is not one of paper, resnet18, mini, mini-deep, mini-wide",
+            "--arch 'alexnet' is not one of paper, resnet18, mini, mini-deep, mini-wide, mini-q256",
             config_error);
     }
 }

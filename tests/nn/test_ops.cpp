@@ -148,6 +148,34 @@ TEST_SUITE("nn") {
         }
     }
 
+    TEST_CASE("nn/conv2d: wide 3×3 layers by Winograd F(2×2, 3×3) match the direct formula") {
+        // Odd and even sizes, one tile, more than 16 tiles per row (two vectors), the pair
+        // stage's 7×15 and 8×18 maps, and enough samples to need several sample groups.
+        const Shape4 shapes[] = {{1, 128, 1, 1},   {2, 128, 5, 6},  {1, 160, 33, 35},
+                                 {40, 128, 7, 15}, {3, 144, 8, 18}, {60, 128, 30, 30}};
+        unsigned seed = 100;
+        for (const Shape4 s : shapes) {
+            CAPTURE(s.str());
+            const Conv2dSpec spec{.in_channels = s.c,
+                                  .out_channels = s.c == 160 ? 136 : 128,
+                                  .kernel = 3,
+                                  .padding = 1,
+                                  .bias = true};
+            CHECK(nn::winograd_pays(3, 1, 1, 1, spec.in_channels, spec.out_channels) ==
+                  nn::winograd_available);
+            const auto in = random_values(std::size_t(s.numel()), seed++);
+            const auto w =
+                random_values(std::size_t(spec.out_channels) * spec.in_channels * 9, seed++);
+            const auto b = random_values(std::size_t(spec.out_channels), seed++);
+            const auto ref = naive_conv(in, s, w, b, spec);
+            double scale = 0;
+            for (float v : ref)
+                scale = std::max(scale, double(std::abs(v)));
+            const auto got = run_conv(in, s, w, b, spec);
+            CHECK(max_abs_diff(got.data(), ref) < 2e-6 * scale);
+        }
+    }
+
     TEST_CASE("nn/conv2d: output shape follows PyTorch arithmetic") {
         constexpr Conv2dSpec stem{
             .in_channels = 3, .out_channels = 64, .kernel = 7, .stride = 2, .padding = 3};

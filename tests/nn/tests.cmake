@@ -1,7 +1,7 @@
 # Parity data: the PyTorch model writes seeded weights and every stage output for each
 # configuration (python/tools/make_parity.py); the nn tests compare against them.
 set(SPVLOC_PARITY_DIR ${PROJECT_BINARY_DIR}/parity)
-foreach(config paper resnet18 mini mini-deep mini-wide)
+foreach(config paper resnet18 mini mini-deep mini-wide mini-q256)
   add_test(NAME nn_parity_data_${config}
     COMMAND ${CMAKE_COMMAND} -E env PYTHONPATH=${PROJECT_SOURCE_DIR}/python
             /usr/bin/python3 ${PROJECT_SOURCE_DIR}/python/tools/make_parity.py

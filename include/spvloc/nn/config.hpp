@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 /// @file Compile-time network configurations (docs/networks.md): query-backbone policies, head
-/// widths, the presets paper, resnet18, mini, mini-deep and mini-wide, and their one list
-/// (ShippedConfigs, dispatch).
+/// widths, the presets paper, resnet18, mini, mini-deep, mini-wide and mini-q256, and their one
+/// list (ShippedConfigs, dispatch).
 #pragma once
 
 #include <array>
@@ -120,6 +120,16 @@ struct MiniWideConfig {
     }();
 };
 
+/// The mini model on 256² queries (the paper's query size; the model issue's query-size lever),
+/// started from a mini file's tensors unchanged (`python -m spvloc_train.grow`).
+struct MiniQ256Config {
+    static constexpr std::string_view name = "mini-q256";
+    using query_backbone = MiniConfig::query_backbone;
+    static constexpr int query_size = 256;
+    static constexpr DenseNetSpec pano = MiniConfig::pano;
+    static constexpr HeadSpec head = MiniConfig::head;
+};
+
 /// Tensor sizes every configuration shares: the semantic panorama input, its feature map, the
 /// heads' grid and the query's correlation feature and kernel.
 struct NetworkSizes {
@@ -151,10 +161,10 @@ template <NetworkConfig... C> struct ConfigList {};
 
 /// The shipped configurations, in one place: every name-to-type switch (dispatch) and every
 /// list of names (shipped_config_names) is made from it.
-using ShippedConfigs =
-    ConfigList<PaperConfig, ResNet18Config, MiniConfig, MiniDeepConfig, MiniWideConfig>;
+using ShippedConfigs = ConfigList<PaperConfig, ResNet18Config, MiniConfig, MiniDeepConfig,
+                                  MiniWideConfig, MiniQ256Config>;
 
-/// The shipped configurations' names, "paper, resnet18, mini, mini-deep, mini-wide".
+/// The shipped configurations' names, "paper, resnet18, mini, mini-deep, mini-wide, mini-q256".
 [[nodiscard]] inline std::string shipped_config_names() {
     return []<class... C>(ConfigList<C...>) {
         std::string out;
@@ -186,7 +196,7 @@ decltype(auto) dispatch_in(ConfigList<First, Rest...>, std::string_view name, Fn
 
 /// Calls `fn.template operator()<Config>()` with the shipped configuration named `name` and
 /// returns its result (the same type for every configuration). Throws config_error "`what`
-/// 'name' is not one of paper, resnet18, mini, mini-deep, mini-wide" for another name.
+/// 'name' is not one of paper, resnet18, mini, mini-deep, mini-wide, mini-q256" for another name.
 template <class Fn>
 decltype(auto) dispatch(std::string_view name, Fn&& fn, const std::string& what = "configuration") {
     return detail::dispatch_in(ShippedConfigs{}, name, fn, what);

@@ -7,6 +7,7 @@
 #include <memory>
 #include <new>
 #include <unordered_map>
+#include <vector>
 
 #include <spvloc/core/assert.hpp>
 #include <spvloc/tensor/gemm.hpp>
@@ -75,6 +76,18 @@ class Workspace {
         return &it->second;
     }
 
+    /// A tensor computed once from `weight` by `make()` (returning std::vector<float>, e.g. the
+    /// Winograd-transformed kernel) and kept, like `packed`, for as long as the workspace. Null
+    /// while planning.
+    template <class Make> [[nodiscard]] const float* derived(const float* weight, Make&& make) {
+        if (planning())
+            return nullptr;
+        auto [it, inserted] = derived_.try_emplace(weight);
+        if (inserted)
+            it->second = make();
+        return it->second.data();
+    }
+
   private:
     struct Deleter {
         void operator()(float* p) const noexcept { ::operator delete[](p, std::align_val_t(64)); }
@@ -85,6 +98,7 @@ class Workspace {
     tensor::GemmPrecision precision_ = tensor::GemmPrecision::fp32;
     std::size_t peak_ = 0;
     std::unordered_map<const float*, tensor::PackedA> packed_;
+    std::unordered_map<const float*, std::vector<float>> derived_;
 };
 
 /// Restores the workspace top when it goes out of scope.

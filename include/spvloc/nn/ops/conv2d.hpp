@@ -1,8 +1,8 @@
 // SPDX-License-Identifier: Apache-2.0
 /// @file 2-D convolution (any square kernel, stride, zero padding, groups) on NCHW views:
-/// 1×1 as a plain GEMM, depth-wise directly, other stride-1 kernels as an implicit GEMM over
-/// the zero-padded input, the rest as im2col + GEMM; batched over samples when the maps are
-/// small so that the GEMM stays wide.
+/// 1×1 as a plain GEMM, depth-wise directly, wide 3×3 layers by Winograd (winograd.hpp), other
+/// stride-1 kernels as an implicit GEMM over the zero-padded input, the rest as im2col + GEMM;
+/// batched over samples when the maps are small so that the GEMM stays wide.
 #pragma once
 
 #include <algorithm>
@@ -10,6 +10,7 @@
 
 #include <spvloc/core/parallel.hpp>
 #include <spvloc/nn/ops/pointwise.hpp>
+#include <spvloc/nn/ops/winograd.hpp>
 #include <spvloc/nn/workspace.hpp>
 #include <spvloc/tensor/gemm.hpp>
 
@@ -202,6 +203,12 @@ inline void conv2d(View4<const float> in, View4<float> out, const float* weight,
     const int cin_g = s.in_channels / s.groups, cout_g = s.out_channels / s.groups;
     const std::int64_t kdim = std::int64_t(cin_g) * s.kernel * s.kernel;
     const bool pointwise_conv = s.kernel == 1 && s.stride == 1 && s.padding == 0;
+#if defined(__AVX512F__)
+    if (winograd_pays(s.kernel, s.stride, s.padding, s.groups, s.in_channels, s.out_channels)) {
+        conv2d_winograd(in, out, weight, s.in_channels, s.out_channels, e, ws);
+        return;
+    }
+#endif
     if (s.stride == 1 && s.kernel > 1 && s.groups == 1) {
         detail::conv2d_stride1(in, out, weight, s, e, ws);
         return;
