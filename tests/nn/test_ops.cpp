@@ -150,14 +150,22 @@ TEST_SUITE("nn") {
 
     TEST_CASE("nn/conv2d: wide 3×3 layers by Winograd F(2×2, 3×3) match the direct formula") {
         // Odd and even sizes, one tile, more than 16 tiles per row (two vectors), the pair
-        // stage's 7×15 and 8×18 maps, and enough samples to need several sample groups.
-        const Shape4 shapes[] = {{1, 128, 1, 1},   {2, 128, 5, 6},  {1, 160, 33, 35},
-                                 {40, 128, 7, 15}, {3, 144, 8, 18}, {60, 128, 30, 30}};
+        // stage's 7×15 (two channels per vector) and 8×18 maps, a query encoder's 64×64, odd
+        // channel counts, and enough samples to need several sample groups.
+        struct Case {
+            Shape4 in;
+            int out_channels;
+        };
+        const Case cases[] = {{{1, 128, 1, 1}, 128},   {{2, 128, 5, 6}, 128},
+                              {{1, 160, 33, 35}, 136}, {{40, 128, 7, 15}, 128},
+                              {{3, 144, 8, 18}, 128},  {{1, 48, 64, 64}, 192},
+                              {{2, 129, 7, 15}, 131}, // odd channels: a plane without a pair
+                              {{60, 128, 30, 30}, 128}};
         unsigned seed = 100;
-        for (const Shape4 s : shapes) {
+        for (const auto& [s, out_channels] : cases) {
             CAPTURE(s.str());
             const Conv2dSpec spec{.in_channels = s.c,
-                                  .out_channels = s.c == 160 ? 136 : 128,
+                                  .out_channels = out_channels,
                                   .kernel = 3,
                                   .padding = 1,
                                   .bias = true};

@@ -56,13 +56,14 @@ inline constexpr bool winograd_available =
     return u;
 }
 
-/// Whether a convolution takes the Winograd path: 3×3, stride 1, pad 1, one group, and wide
-/// enough (≥ 128 channels in and out) that the saved GEMM work outweighs the transforms: on
-/// the mini network's 64-channel heads it was slower (benchmarks/README.md).
+/// Whether a convolution takes the Winograd path: 3×3, stride 1, pad 1, one group, with at
+/// least 128 output and 32 input channels, where the saved GEMM work outweighs the transforms
+/// (the paper network's pair stage, heads and query encoder; measured slower on the mini
+/// network's 64-channel heads, benchmarks/README.md).
 [[nodiscard]] constexpr bool winograd_pays(int kernel, int stride, int padding, int groups, int cin,
                                            int cout) noexcept {
     return winograd_available && kernel == 3 && stride == 1 && padding == 1 && groups == 1 &&
-           cin >= 128 && cout >= 128;
+           cin >= 32 && cout >= 128;
 }
 
 #if defined(__AVX512F__)
@@ -75,6 +76,12 @@ namespace detail::winograd {
     return _mm512_permutex2var_ps(lo, _mm512_add_epi32(even, _mm512_set1_epi32(offset)), hi);
 }
 
+/// The 16 floats of `row` (width w) from column c0 on, zero outside [0, w): the zero padding.
+[[nodiscard]] inline __m512 load_padded(const float* row, int c0, int w) noexcept {
+    const __mmask16 m = simd::first_lanes(w - c0) & ~simd::first_lanes(-c0);
+    return _mm512_maskz_loadu_ps(m, row + c0);
+}
+
 /// Bᵀ·(d0, d1, d2, d3) for Bᵀ = [1 0 −1 0; 0 1 1 0; 0 −1 1 0; 0 1 0 −1], in place.
 inline void input_1d(__m512 (&d)[4]) noexcept {
     const __m512 a = _mm512_sub_ps(d[0], d[2]), b = _mm512_add_ps(d[1], d[2]);
@@ -82,18 +89,13 @@ inline void input_1d(__m512 (&d)[4]) noexcept {
     d[0] = a, d[1] = b, d[2] = c, d[3] = e;
 }
 
-/// V[ξ][t0 + i] for the 16 tiles i of one tile row (count valid): the padded plane `src`
-/// (row pitch wp) holds tile i's 4×4 input at rows 0..3, columns 2i..2i+3.
-inline void input_tiles(const float* src, std::int64_t wp, int count, float* v,
-                        std::int64_t xi_stride) noexcept {
-    const __mmask16 m = simd::first_lanes(count);
-    __m512 d[4][4]; // d[row][column] for 16 tiles
+/// Bᵀ·d·B of 16 tiles into v[ξ]: `row(r, x)` sets x[j] to the column-j inputs of row r of
+/// every lane's tile.
+template <class Row> inline void input_transform(Row&& row, __m512 (&v)[16]) noexcept {
+    __m512 d[4][4]; // d[row][column]
     for (int r = 0; r < 4; ++r) {
-        const float* row = src + r * wp;
-        const __m512 a0 = _mm512_loadu_ps(row), a1 = _mm512_loadu_ps(row + 16);
-        const __m512 b0 = _mm512_loadu_ps(row + 2), b1 = _mm512_loadu_ps(row + 18);
-        __m512 x[4] = {deinterleave(a0, a1, 0), deinterleave(a0, a1, 1), deinterleave(b0, b1, 0),
-                       deinterleave(b0, b1, 1)};
+        __m512 x[4];
+        row(r, x);
         input_1d(x);
         for (int j = 0; j < 4; ++j)
             d[r][j] = x[j];
@@ -102,8 +104,66 @@ inline void input_tiles(const float* src, std::int64_t wp, int count, float* v,
         __m512 col[4] = {d[0][j], d[1][j], d[2][j], d[3][j]};
         input_1d(col);
         for (int i = 0; i < 4; ++i)
-            _mm512_mask_storeu_ps(v + (4 * i + j) * xi_stride, m, col[i]);
+            v[4 * i + j] = col[i];
     }
+}
+
+/// V[ξ][t] of one plane's tiles (th × tw; output rows 2·ty, 2·ty + 1), read straight from the
+/// h×w plane with the zero padding made by masked loads: 16 tiles of a tile row per vector,
+/// or, for tw ≤ 8, the tile row of two planes at once (`next`, may be null: zero), lanes 0–7
+/// the first, 8–15 the second, written to v and v_next.
+inline void input_tiles(const float* src, const float* next, int h, int w, float* v, float* v_next,
+                        std::int64_t xi_stride) noexcept {
+    const int th = (h + 1) / 2, tw = (w + 1) / 2;
+    const auto row_of = [&](const float* plane, int y) {
+        return plane && y >= 0 && y < h ? plane + std::int64_t(y) * w : nullptr;
+    };
+    __m512 out[16];
+    if (tw <= 8) {
+        const __mmask16 lo = simd::first_lanes(tw), hi = __mmask16(lo << 8);
+        for (int ty = 0; ty < th; ++ty) {
+            input_transform(
+                [&](int r, __m512(&x)[4]) {
+                    const float* a = row_of(src, 2 * ty - 1 + r);
+                    const float* b = row_of(next, 2 * ty - 1 + r);
+                    // Columns −1… and 1… of both rows: lanes 0–7 from a, 8–15 from b.
+                    const __m512 a0 = a ? load_padded(a, -1, w) : _mm512_setzero_ps();
+                    const __m512 b0 = b ? load_padded(b, -1, w) : _mm512_setzero_ps();
+                    const __m512 a2 = a ? load_padded(a, 1, w) : _mm512_setzero_ps();
+                    const __m512 b2 = b ? load_padded(b, 1, w) : _mm512_setzero_ps();
+                    x[0] = deinterleave(a0, b0, 0), x[1] = deinterleave(a0, b0, 1);
+                    x[2] = deinterleave(a2, b2, 0), x[3] = deinterleave(a2, b2, 1);
+                },
+                out);
+            for (int xi = 0; xi < 16; ++xi) {
+                _mm512_mask_storeu_ps(v + xi * xi_stride + ty * tw, lo, out[xi]);
+                if (next) // lane 8 lands on the second plane's first tile
+                    _mm512_mask_storeu_ps(v_next + xi * xi_stride + ty * tw - 8, hi, out[xi]);
+            }
+        }
+        return;
+    }
+    for (int ty = 0; ty < th; ++ty)
+        for (int tx = 0; tx < tw; tx += 16) {
+            input_transform(
+                [&](int r, __m512(&x)[4]) {
+                    const float* a = row_of(src, 2 * ty - 1 + r);
+                    if (!a) {
+                        for (auto& xj : x)
+                            xj = _mm512_setzero_ps();
+                        return;
+                    }
+                    const int c0 = 2 * tx - 1; // tile tx + i reads columns c0 + 2i … c0 + 2i + 3
+                    const __m512 a0 = load_padded(a, c0, w), a1 = load_padded(a, c0 + 16, w);
+                    const __m512 b0 = load_padded(a, c0 + 2, w), b1 = load_padded(a, c0 + 18, w);
+                    x[0] = deinterleave(a0, a1, 0), x[1] = deinterleave(a0, a1, 1);
+                    x[2] = deinterleave(b0, b1, 0), x[3] = deinterleave(b0, b1, 1);
+                },
+                out);
+            const __mmask16 m = simd::first_lanes(tw - tx);
+            for (int xi = 0; xi < 16; ++xi)
+                _mm512_mask_storeu_ps(v + xi * xi_stride + ty * tw + tx, m, out[xi]);
+        }
 }
 
 /// Aᵀ·(m0, m1, m2, m3) for Aᵀ = [1 1 1 0; 0 1 −1 −1].
@@ -112,38 +172,78 @@ inline void output_1d(const __m512 (&m)[4], __m512& y0, __m512& y1) noexcept {
     y1 = _mm512_sub_ps(_mm512_sub_ps(m[1], m[2]), m[3]);
 }
 
-/// The 2×2 outputs of 16 tiles (count valid) from M[ξ][t0 + i], written to rows `rows` (1 or
-/// 2) of `dst` (pitch ow) at columns 2i, 2i + 1 (width columns in all).
-inline void output_tiles(const float* mt, std::int64_t xi_stride, int count, float* dst,
-                         std::int64_t ow, int width, int rows) noexcept {
-    const __mmask16 m = simd::first_lanes(count);
+/// Aᵀ·M·A of 16 tiles: `load(ξ)` gives M[ξ] of every lane's tile; `store(r, y)` takes output
+/// row r (0, 1) of every tile, columns 2i and 2i + 1 of lane i interleaved (y[0]: lanes 0–7,
+/// y[1]: lanes 8–15).
+template <class Load, class Store>
+inline void output_transform(Load&& load, Store&& store) noexcept {
     __m512 s[2][4]; // Aᵀ·M along the tile's rows: s[output row][column ξ]
     for (int j = 0; j < 4; ++j) {
-        const __m512 col[4] = {_mm512_maskz_loadu_ps(m, mt + (0 + j) * xi_stride),
-                               _mm512_maskz_loadu_ps(m, mt + (4 + j) * xi_stride),
-                               _mm512_maskz_loadu_ps(m, mt + (8 + j) * xi_stride),
-                               _mm512_maskz_loadu_ps(m, mt + (12 + j) * xi_stride)};
+        const __m512 col[4] = {load(j), load(4 + j), load(8 + j), load(12 + j)};
         output_1d(col, s[0][j], s[1][j]);
     }
     const __m512i lo = _mm512_setr_epi32(0, 16, 1, 17, 2, 18, 3, 19, 4, 20, 5, 21, 6, 22, 7, 23);
     const __m512i hi = _mm512_add_epi32(lo, _mm512_set1_epi32(8));
-    for (int r = 0; r < rows; ++r) {
+    for (int r = 0; r < 2; ++r) {
         __m512 y0, y1;
         output_1d(s[r], y0, y1);
-        float* row = dst + r * ow;
-        const int n0 = std::min(width, 16), n1 = std::max(0, std::min(width - 16, 16));
-        _mm512_mask_storeu_ps(row, simd::first_lanes(n0), _mm512_permutex2var_ps(y0, lo, y1));
-        if (n1 > 0)
-            _mm512_mask_storeu_ps(row + 16, simd::first_lanes(n1),
-                                  _mm512_permutex2var_ps(y0, hi, y1));
+        const __m512 y[2] = {_mm512_permutex2var_ps(y0, lo, y1),
+                             _mm512_permutex2var_ps(y0, hi, y1)};
+        store(r, y);
     }
+}
+
+/// The h×w output plane `dst` from its tiles' M[ξ][t] (`mt`, ξ stride xi_stride), like
+/// input_tiles: 16 tiles of a tile row per vector, or for tw ≤ 8 two planes at once (`mt_next`
+/// into `dst_next`; may be null).
+inline void output_tiles(const float* mt, const float* mt_next, std::int64_t xi_stride, int h,
+                         int w, float* dst, float* dst_next) noexcept {
+    const int th = (h + 1) / 2, tw = (w + 1) / 2;
+    if (tw <= 8) {
+        const __mmask16 lo = simd::first_lanes(tw), hi = __mmask16(lo << 8);
+        const __mmask16 cols = simd::first_lanes(w);
+        for (int ty = 0; ty < th; ++ty)
+            output_transform(
+                [&](int xi) {
+                    const __m512 a = _mm512_maskz_loadu_ps(lo, mt + xi * xi_stride + ty * tw);
+                    return mt_next
+                               ? _mm512_mask_loadu_ps(a, hi, mt_next + xi * xi_stride + ty * tw - 8)
+                               : a;
+                },
+                [&](int r, const __m512(&y)[2]) {
+                    const int row = 2 * ty + r;
+                    if (row >= h)
+                        return;
+                    _mm512_mask_storeu_ps(dst + std::int64_t(row) * w, cols, y[0]);
+                    if (dst_next)
+                        _mm512_mask_storeu_ps(dst_next + std::int64_t(row) * w, cols, y[1]);
+                });
+        return;
+    }
+    for (int ty = 0; ty < th; ++ty)
+        for (int tx = 0; tx < tw; tx += 16) {
+            const __mmask16 m = simd::first_lanes(tw - tx);
+            const int width = std::min(32, w - 2 * tx);
+            output_transform(
+                [&](int xi) {
+                    return _mm512_maskz_loadu_ps(m, mt + xi * xi_stride + ty * tw + tx);
+                },
+                [&](int r, const __m512(&y)[2]) {
+                    const int row = 2 * ty + r;
+                    if (row >= h)
+                        return;
+                    float* d = dst + std::int64_t(row) * w + 2 * tx;
+                    _mm512_mask_storeu_ps(d, simd::first_lanes(width), y[0]);
+                    _mm512_mask_storeu_ps(d + 16, simd::first_lanes(width - 16), y[1]);
+                });
+        }
 }
 
 } // namespace detail::winograd
 
-/// Floats of scratch (padded input, transformed input, products) per group of samples: 64 MB,
-/// enough for 20 of the paper network's 40 pairs at once, whose 16 GEMMs are then wide enough
-/// to run near the kernel's peak (a quarter of it was 8–15 % slower; benchmarks/README.md).
+/// Floats of scratch (transformed input and products) per group of samples: 64 MB, enough for
+/// 20 of the paper network's 40 pairs at once, whose 16 GEMMs are then wide enough to run near
+/// the kernel's peak (a quarter of it was 8–15 % slower; benchmarks/README.md).
 inline constexpr std::int64_t winograd_budget = std::int64_t(1) << 24;
 
 /// out = epilogue(conv3×3(in, weight)), stride 1, pad 1, one group, by Winograd F(2×2, 3×3).
@@ -154,9 +254,8 @@ inline void conv2d_winograd(View4<const float> in, View4<float> out, const float
     namespace wg = detail::winograd;
     const int h = in.shape.h, w = in.shape.w;
     const int th = (h + 1) / 2, tw = (w + 1) / 2;
-    const int hp = 2 * th + 2, wp = 2 * tw + 2;
     const std::int64_t tiles = std::int64_t(th) * tw; // per sample
-    const std::int64_t per_sample = std::int64_t(cin) * hp * wp + 16 * (cin + cout) * tiles;
+    const std::int64_t per_sample = 16 * (cin + cout) * tiles;
     // Equal groups (40 samples in two of 20, not 29 + 11): every group's GEMMs stay wide.
     const int most = int(std::clamp<std::int64_t>(winograd_budget / per_sample, 1, in.shape.n));
     const int groups = (in.shape.n + most - 1) / most;
@@ -164,8 +263,6 @@ inline void conv2d_winograd(View4<const float> in, View4<float> out, const float
     const std::int64_t group_tiles = group * tiles;
 
     WorkspaceScope scope(ws);
-    constexpr int slack = 48; // the last tile row's vector loads read past the plane
-    float* xpad = ws.alloc(std::size_t(std::int64_t(group) * cin * hp * wp + slack));
     float* v = ws.alloc(std::size_t(16 * cin * group_tiles));
     float* m = ws.alloc(std::size_t(16 * cout * group_tiles));
     const float* u = ws.derived(weight, [&] { return winograd_weights(weight, cout, cin); });
@@ -174,31 +271,20 @@ inline void conv2d_winograd(View4<const float> in, View4<float> out, const float
     std::array<const tensor::PackedA*, 16> packed{};
     for (int xi = 0; xi < 16; ++xi)
         packed[std::size_t(xi)] = ws.packed(u + std::int64_t(xi) * cout * cin, cout, cin);
-    std::fill_n(xpad + std::int64_t(group) * cin * hp * wp, slack, 0.f);
 
+    // Narrow maps (≤ 8 tiles per row) transform two channels per vector.
+    const int per_task = tw <= 8 ? 2 : 1;
+    const int tasks = (cin + per_task - 1) / per_task;
     for (int n0 = 0; n0 < in.shape.n; n0 += group) {
         const int nb = std::min(group, in.shape.n - n0);
         const std::int64_t t_count = nb * tiles; // columns of this group's GEMMs
-        // Zero-padded copy (interior at row 1, column 1; only the border is zeroed), then
-        // Bᵀ·d·B of every 4×4 tile.
-        for_planes(std::int64_t(nb) * cin, std::int64_t(hp) * wp, [&](std::int64_t idx) {
-            const int b = int(idx / cin), c = int(idx % cin);
-            const float* src = in.plane(n0 + b, c);
-            float* pad = xpad + idx * hp * wp;
-            std::fill_n(pad, wp, 0.f);
-            for (int y = 0; y < h; ++y) {
-                float* row = pad + (y + 1) * std::int64_t(wp);
-                row[0] = 0.f;
-                std::copy_n(src + std::int64_t(y) * w, w, row + 1);
-                std::fill(row + w + 1, row + wp, 0.f);
-            }
-            std::fill(pad + (h + 1) * std::int64_t(wp), pad + std::int64_t(hp) * wp, 0.f);
+        // Bᵀ·d·B of every 4×4 tile, V[ξ][c][t].
+        for_planes(std::int64_t(nb) * tasks, per_task * std::int64_t(h) * w, [&](std::int64_t idx) {
+            const int b = int(idx / tasks), c = int(idx % tasks) * per_task;
+            const bool pair = per_task == 2 && c + 1 < cin;
             float* vt = v + std::int64_t(c) * t_count + b * tiles;
-            for (int ty = 0; ty < th; ++ty)
-                for (int tx = 0; tx < tw; tx += 16)
-                    wg::input_tiles(pad + 2 * ty * std::int64_t(wp) + 2 * tx, wp,
-                                    std::min(16, tw - tx), vt + std::int64_t(ty) * tw + tx,
-                                    std::int64_t(cin) * t_count);
+            wg::input_tiles(in.plane(n0 + b, c), pair ? in.plane(n0 + b, c + 1) : nullptr, h, w, vt,
+                            vt + t_count, std::int64_t(cin) * t_count);
         });
         // The 16 products M[ξ] = U[ξ]·V[ξ], one per task.
         parallel_for(0, 16, [&](std::int64_t xi) {
@@ -208,18 +294,23 @@ inline void conv2d_winograd(View4<const float> in, View4<float> out, const float
                 m + xi * cout * t_count, t_count, false, ws.precision(), packed[std::size_t(xi)]);
         });
         // Aᵀ·M·A of every tile, then the epilogue, plane by plane.
-        for_planes(std::int64_t(nb) * cout, std::int64_t(h) * w, [&](std::int64_t idx) {
-            const int b = int(idx / cout), oc = int(idx % cout);
-            float* dst = out.plane(n0 + b, oc);
-            const float* mt = m + std::int64_t(oc) * t_count + b * tiles;
-            for (int ty = 0; ty < th; ++ty)
-                for (int tx = 0; tx < tw; tx += 16)
-                    wg::output_tiles(mt + std::int64_t(ty) * tw + tx, std::int64_t(cout) * t_count,
-                                     std::min(16, tw - tx), dst + 2 * ty * std::int64_t(w) + 2 * tx,
-                                     w, std::min(32, w - 2 * tx), std::min(2, h - 2 * ty));
-            const float* res = e.residual.empty() ? nullptr : e.residual.plane(n0 + b, oc);
-            apply_epilogue(dst, std::int64_t(h) * w, oc, e, res);
-        });
+        const int out_per_task = tw <= 8 ? 2 : 1,
+                  out_tasks = (cout + out_per_task - 1) / out_per_task;
+        for_planes(std::int64_t(nb) * out_tasks, out_per_task * std::int64_t(h) * w,
+                   [&](std::int64_t idx) {
+                       const int b = int(idx / out_tasks), oc = int(idx % out_tasks) * out_per_task;
+                       const int count = std::min(out_per_task, cout - oc);
+                       const float* mt = m + std::int64_t(oc) * t_count + b * tiles;
+                       wg::output_tiles(mt, count == 2 ? mt + t_count : nullptr,
+                                        std::int64_t(cout) * t_count, h, w, out.plane(n0 + b, oc),
+                                        count == 2 ? out.plane(n0 + b, oc + 1) : nullptr);
+                       for (int k = 0; k < count; ++k) {
+                           const float* res =
+                               e.residual.empty() ? nullptr : e.residual.plane(n0 + b, oc + k);
+                           apply_epilogue(out.plane(n0 + b, oc + k), std::int64_t(h) * w, oc + k, e,
+                                          res);
+                       }
+                   });
     }
 }
 #endif
