@@ -178,8 +178,9 @@ def main():
     print(f"{'total':<8}{tot['f'] / 1e9:8.2f}{tot['o']:10.1f}{tot['e']:10.1f}{tot['s']:10.1f}"
           f"{tot['o'] / tot['e']:12.2f}{tot['o'] / tot['s']:10.2f}"
           f"{tot['f'] / 1e9 / tot['o'] * 1e3:11.1f}{tot['f'] / 1e9 / tot['s'] * 1e3:10.1f}")
-    print(f"(total = query + {a.panos} cached pairs + pose on 3; peak ~{PEAK_GFLOPS:.0f} GFLOP/s; "
-          f"ours at {100 * tot['f'] / 1e9 / tot['o'] * 1e3 / PEAK_GFLOPS:.0f} % of peak)")
+    print(f"(total = query + {a.panos} cached pairs + pose on 3; GFLOP and GF/s count direct "
+          f"convolutions, so ours can pass the ~{PEAK_GFLOPS:.0f} GFLOP/s fp32 peak where its "
+          f"Winograd layers multiply less: {100 * tot['f'] / 1e9 / tot['o'] * 1e3 / PEAK_GFLOPS:.0f} %)")
     return tot["o"] / tot["s"]
 
 
