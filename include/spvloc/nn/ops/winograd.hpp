@@ -1,9 +1,10 @@
 // SPDX-License-Identifier: Apache-2.0
 /// @file 3×3 stride-1 convolutions (zero pad 1) as Winograd F(2×2, 3×3) (Lavin & Gray 2016):
 /// every 2×2 output tile costs 16 multiply-accumulates per channel pair instead of 36. The
-/// input's 4×4 tiles and the outputs are transformed with AVX-512 (16 tiles per vector), and
-/// the 16 products of the transformed domain are GEMMs with the transformed weights, packed
-/// once. Used for the wide layers only (winograd_pays), where the GEMM work dominates.
+/// input's 4×4 tiles and the outputs are transformed with AVX-512 (16 tiles of a tile row per
+/// vector, or a tile row of two channels on narrow maps), and the 16 products of the
+/// transformed domain are GEMMs with the transformed weights, made and packed once. Used for
+/// the wide layers only (winograd_pays), where the GEMM work dominates.
 #pragma once
 
 #include <algorithm>
