@@ -78,6 +78,7 @@ namespace detail::winograd {
 }
 
 /// The 16 floats of `row` (width w) from column c0 on, zero outside [0, w): the zero padding.
+/// Lanes outside the row are masked off and never read, so c0 may be −1 or run past the row.
 [[nodiscard]] inline __m512 load_padded(const float* row, int c0, int w) noexcept {
     const __mmask16 m = simd::first_lanes(w - c0) & ~simd::first_lanes(-c0);
     return _mm512_maskz_loadu_ps(m, row + c0);
