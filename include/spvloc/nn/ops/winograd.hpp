@@ -70,6 +70,12 @@ inline constexpr bool winograd_available =
 #if defined(__AVX512F__)
 namespace detail::winograd {
 
+/// Planes per vector in the transforms: the tile row of two planes where a row has ≤ 8 tiles
+/// (the pair stage's 7×15 maps), else 16 tiles of one plane's row.
+[[nodiscard]] constexpr int planes_per_vector(int tw) noexcept {
+    return tw <= 8 ? 2 : 1;
+}
+
 /// Lanes 2i + offset of the 32 floats (lo, hi): the even (offset 0) or odd (1) elements.
 [[nodiscard]] inline __m512 deinterleave(__m512 lo, __m512 hi, int offset) noexcept {
     const __m512i even =
@@ -121,7 +127,7 @@ inline void input_tiles(const float* src, const float* next, int h, int w, float
         return plane && y >= 0 && y < h ? plane + std::int64_t(y) * w : nullptr;
     };
     __m512 out[16];
-    if (tw <= 8) {
+    if (planes_per_vector(tw) == 2) {
         const __mmask16 lo = simd::first_lanes(tw), hi = __mmask16(lo << 8);
         for (int ty = 0; ty < th; ++ty) {
             input_transform(
@@ -201,7 +207,7 @@ inline void output_transform(Load&& load, Store&& store) noexcept {
 inline void output_tiles(const float* mt, const float* mt_next, std::int64_t xi_stride, int h,
                          int w, float* dst, float* dst_next) noexcept {
     const int th = (h + 1) / 2, tw = (w + 1) / 2;
-    if (tw <= 8) {
+    if (planes_per_vector(tw) == 2) {
         const __mmask16 lo = simd::first_lanes(tw), hi = __mmask16(lo << 8);
         const __mmask16 cols = simd::first_lanes(w);
         for (int ty = 0; ty < th; ++ty)
@@ -274,19 +280,19 @@ inline void conv2d_winograd(View4<const float> in, View4<float> out, const float
     for (int xi = 0; xi < 16; ++xi)
         packed[std::size_t(xi)] = ws.packed(u + std::int64_t(xi) * cout * cin, cout, cin);
 
-    // Narrow maps (≤ 8 tiles per row) transform two channels per vector.
-    const int per_task = tw <= 8 ? 2 : 1;
-    const int tasks = (cin + per_task - 1) / per_task;
+    // Each task transforms `per` planes (two on narrow maps, wg::planes_per_vector).
+    const int per = wg::planes_per_vector(tw);
+    const int in_tasks = (cin + per - 1) / per, out_tasks = (cout + per - 1) / per;
     for (int n0 = 0; n0 < in.shape.n; n0 += group) {
         const int nb = std::min(group, in.shape.n - n0);
         const std::int64_t t_count = nb * tiles; // columns of this group's GEMMs
         // Bᵀ·d·B of every 4×4 tile, V[ξ][c][t].
-        for_planes(std::int64_t(nb) * tasks, per_task * std::int64_t(h) * w, [&](std::int64_t idx) {
-            const int b = int(idx / tasks), c = int(idx % tasks) * per_task;
-            const bool pair = per_task == 2 && c + 1 < cin;
+        for_planes(std::int64_t(nb) * in_tasks, per * std::int64_t(h) * w, [&](std::int64_t idx) {
+            const int b = int(idx / in_tasks), c = int(idx % in_tasks) * per;
+            const int count = std::min(per, cin - c);
             float* vt = v + std::int64_t(c) * t_count + b * tiles;
-            wg::input_tiles(in.plane(n0 + b, c), pair ? in.plane(n0 + b, c + 1) : nullptr, h, w, vt,
-                            vt + t_count, std::int64_t(cin) * t_count);
+            wg::input_tiles(in.plane(n0 + b, c), count == 2 ? in.plane(n0 + b, c + 1) : nullptr, h,
+                            w, vt, vt + t_count, std::int64_t(cin) * t_count);
         });
         // The 16 products M[ξ] = U[ξ]·V[ξ], one per task.
         parallel_for(0, 16, [&](std::int64_t xi) {
@@ -296,23 +302,18 @@ inline void conv2d_winograd(View4<const float> in, View4<float> out, const float
                 m + xi * cout * t_count, t_count, false, ws.precision(), packed[std::size_t(xi)]);
         });
         // Aᵀ·M·A of every tile, then the epilogue, plane by plane.
-        const int out_per_task = tw <= 8 ? 2 : 1,
-                  out_tasks = (cout + out_per_task - 1) / out_per_task;
-        for_planes(std::int64_t(nb) * out_tasks, out_per_task * std::int64_t(h) * w,
-                   [&](std::int64_t idx) {
-                       const int b = int(idx / out_tasks), oc = int(idx % out_tasks) * out_per_task;
-                       const int count = std::min(out_per_task, cout - oc);
-                       const float* mt = m + std::int64_t(oc) * t_count + b * tiles;
-                       wg::output_tiles(mt, count == 2 ? mt + t_count : nullptr,
-                                        std::int64_t(cout) * t_count, h, w, out.plane(n0 + b, oc),
-                                        count == 2 ? out.plane(n0 + b, oc + 1) : nullptr);
-                       for (int k = 0; k < count; ++k) {
-                           const float* res =
-                               e.residual.empty() ? nullptr : e.residual.plane(n0 + b, oc + k);
-                           apply_epilogue(out.plane(n0 + b, oc + k), std::int64_t(h) * w, oc + k, e,
-                                          res);
-                       }
-                   });
+        for_planes(std::int64_t(nb) * out_tasks, per * std::int64_t(h) * w, [&](std::int64_t idx) {
+            const int b = int(idx / out_tasks), oc = int(idx % out_tasks) * per;
+            const int count = std::min(per, cout - oc);
+            const float* mt = m + std::int64_t(oc) * t_count + b * tiles;
+            wg::output_tiles(mt, count == 2 ? mt + t_count : nullptr, std::int64_t(cout) * t_count,
+                             h, w, out.plane(n0 + b, oc),
+                             count == 2 ? out.plane(n0 + b, oc + 1) : nullptr);
+            for (int k = 0; k < count; ++k) {
+                const float* res = e.residual.empty() ? nullptr : e.residual.plane(n0 + b, oc + k);
+                apply_epilogue(out.plane(n0 + b, oc + k), std::int64_t(h) * w, oc + k, e, res);
+            }
+        });
     }
 }
 #endif
