@@ -148,9 +148,10 @@ TEST_SUITE("nn") {
         }
     }
 
-    TEST_CASE("nn/conv2d: wide 3×3 layers by Winograd F(2×2, 3×3) match the direct formula") {
+    TEST_CASE("nn/conv2d: wide 3×3 layers by Winograd F(2×2, 3×3) and F(4×4, 3×3) match the "
+              "direct formula") {
         // Odd and even sizes, one tile, more than 16 tiles per row (two vectors), the pair
-        // stage's 7×15 (two channels per vector) and 8×18 maps, a query encoder's 64×64, odd
+        // stage's 7×15 (several planes per vector) and 8×18 maps, a query encoder's 64×64, odd
         // channel counts, and enough samples to need several sample groups.
         struct Case {
             Shape4 in;
@@ -159,7 +160,10 @@ TEST_SUITE("nn") {
         const Case cases[] = {{{1, 128, 1, 1}, 128},   {{2, 128, 5, 6}, 128},
                               {{1, 160, 33, 35}, 136}, {{40, 128, 7, 15}, 128},
                               {{3, 144, 8, 18}, 128},  {{1, 48, 64, 64}, 192},
-                              {{2, 129, 7, 15}, 131}, // odd channels: a plane without a pair
+                              {{2, 129, 7, 15}, 131}, // odd channels: a vector's planes short
+                              {{3, 130, 9, 70}, 128}, // 35 / 18 tiles per row
+                              {{3, 128, 7, 15}, 128}, // F(4×4): 24 columns, a short vector
+                              {{5, 128, 5, 13}, 128}, // F(4×4): a short last tile row
                               {{60, 128, 30, 30}, 128}};
         unsigned seed = 100;
         for (const auto& [s, out_channels] : cases) {
@@ -179,8 +183,28 @@ TEST_SUITE("nn") {
             double scale = 0;
             for (float v : ref)
                 scale = std::max(scale, double(std::abs(v)));
-            const auto got = run_conv(in, s, w, b, spec);
-            CHECK(max_abs_diff(got.data(), ref) < 2e-6 * scale);
+            const auto got = run_conv(in, s, w, b, spec); // the dispatch, whichever m it picks
+            CHECK(max_abs_diff(got.data(), ref) < 2e-5 * scale);
+#if defined(__AVX512F__)
+            // Each tile size on its own (F(4×4) where a tile row is a multiple of 4 tiles), to
+            // the rounding its transforms allow: F(4×4)'s coefficients (up to 5 in, 8 out) lose
+            // about 8× F(2×2)'s fp32 precision.
+            const auto winograd = [&]<int M>() {
+                const Shape4 o = spec.output_shape(s);
+                const nn::Epilogue e{.bias = b.data()};
+                nn::Workspace ws;
+                nn::conv2d_winograd<M>({nullptr, s}, {nullptr, o}, w.data(), s.c, out_channels, e,
+                                       ws);
+                ws.commit();
+                std::vector<float> out(std::size_t(o.numel()));
+                nn::conv2d_winograd<M>({in.data(), s}, {out.data(), o}, w.data(), s.c, out_channels,
+                                       e, ws);
+                return max_abs_diff(out.data(), ref);
+            };
+            CHECK(winograd.template operator()<2>() < 2e-6 * scale);
+            if ((s.w + 3) / 4 % 4 == 0)
+                CHECK(winograd.template operator()<4>() < 2e-5 * scale);
+#endif
         }
     }
 

@@ -4,9 +4,11 @@
 
 #include <algorithm>
 #include <cstddef>
+#include <map>
 #include <memory>
 #include <new>
 #include <unordered_map>
+#include <utility>
 #include <vector>
 
 #include <spvloc/core/assert.hpp>
@@ -76,13 +78,14 @@ class Workspace {
         return &it->second;
     }
 
-    /// A tensor computed once from `weight` by `make()` (returning std::vector<float>, e.g. the
-    /// Winograd-transformed kernel) and kept, like `packed`, for as long as the workspace. Null
-    /// while planning.
-    template <class Make> [[nodiscard]] const float* derived(const float* weight, Make&& make) {
+    /// A tensor computed once from `weight` by `make()` (returning std::vector<float>, e.g. a
+    /// Winograd-transformed kernel; `kind` tells apart several made from one weight) and kept,
+    /// like `packed`, for as long as the workspace. Null while planning.
+    template <class Make>
+    [[nodiscard]] const float* derived(const float* weight, int kind, Make&& make) {
         if (planning())
             return nullptr;
-        auto [it, inserted] = derived_.try_emplace(weight);
+        auto [it, inserted] = derived_.try_emplace({weight, kind});
         if (inserted)
             it->second = make();
         return it->second.data();
@@ -98,7 +101,7 @@ class Workspace {
     tensor::GemmPrecision precision_ = tensor::GemmPrecision::fp32;
     std::size_t peak_ = 0;
     std::unordered_map<const float*, tensor::PackedA> packed_;
-    std::unordered_map<const float*, std::vector<float>> derived_;
+    std::map<std::pair<const float*, int>, std::vector<float>> derived_;
 };
 
 /// Restores the workspace top when it goes out of scope.
