@@ -3,10 +3,13 @@
 /// (python/tools/make_parity.py; files found through SPVLOC_PARITY_DIR).
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include <doctest/doctest.h>
 
@@ -62,7 +65,7 @@ double run_parity(tensor::GemmPrecision precision = tensor::GemmPrecision::fp32,
         return *t;
     };
 
-    nn::SpvlocNetwork<Config> net(weights, 4);
+    nn::SpvlocNetwork<Config> net(weights, 8); // batches of 8: the pair stage's widest paths
     net.set_precision(precision);
     const std::string name =
         std::string(Config::name) + " " + tensor::gemm_precision_name(precision);
@@ -116,6 +119,24 @@ double run_parity(tensor::GemmPrecision precision = tensor::GemmPrecision::fp32,
     net.pair_terms(as_view(get("pano_feat")), terms);
     net.score(q, as_view(get("pano_feat")), scores, &terms);
     check("score (cached pair terms)", scores, get("score"));
+    // The references repeated to a batch of 8 pairs, the localizer's batch, where the pair
+    // stage's products are widest (Winograd F(4×4) in AVX-512 fp32 builds): the same scores.
+    {
+        const auto pano_feat = as_view(get("pano_feat"));
+        const auto plane = std::size_t(pano_feat.shape.numel() / pano_feat.shape.n);
+        tensor::Tensor<float> batch(
+            tensor::Shape4{8, pano_feat.shape.c, pano_feat.shape.h, pano_feat.shape.w});
+        std::vector<float> expected(8), batch_scores(8);
+        const auto reference_scores = get("score").data;
+        for (std::size_t i = 0; i < 8; ++i) {
+            const std::size_t k = i % std::size_t(pano_feat.shape.n);
+            std::copy_n(pano_feat.data + k * plane, plane, batch.data() + i * plane);
+            expected[i] = reference_scores[k];
+        }
+        net.score(q, std::as_const(batch).view(), batch_scores);
+        const std::int64_t shape[] = {8};
+        check("score (a batch of 8)", batch_scores, {expected, shape});
+    }
 
     tensor::Tensor<float> mask;
     net.mask(ref_r_star, mask);
