@@ -371,19 +371,23 @@ inline void output_columns(const float* mt, std::int64_t xi_stride, std::int64_t
     for (int r = 0; r < 4; ++r) {
         __m512 y[4]; // y[c], lane 4q + t: column c of output row r of tile t of quad q
         output_1d<4>(s[r], y);
-        // Transpose each quad's 4×4 (lane t of y[c] → element 4t + c): within the 128-bit lanes,
-        // then across them, so that o[q] holds quad q's 16 output columns of row r.
-        const __m512 t0 = _mm512_unpacklo_ps(y[0], y[1]), t1 = _mm512_unpackhi_ps(y[0], y[1]);
-        const __m512 t2 = _mm512_unpacklo_ps(y[2], y[3]), t3 = _mm512_unpackhi_ps(y[2], y[3]);
-        const __m512 z0 = _mm512_shuffle_ps(t0, t2, 0x44), z1 = _mm512_shuffle_ps(t0, t2, 0xEE);
-        const __m512 z2 = _mm512_shuffle_ps(t1, t3, 0x44), z3 = _mm512_shuffle_ps(t1, t3, 0xEE);
-        const __m512 u0 = _mm512_shuffle_f32x4(z0, z1, 0x44),
-                     u1 = _mm512_shuffle_f32x4(z0, z1, 0xEE);
-        const __m512 u2 = _mm512_shuffle_f32x4(z2, z3, 0x44),
-                     u3 = _mm512_shuffle_f32x4(z2, z3, 0xEE);
-        const __m512 o[4] = {_mm512_shuffle_f32x4(u0, u2, 0x88), _mm512_shuffle_f32x4(u0, u2, 0xDD),
-                             _mm512_shuffle_f32x4(u1, u3, 0x88),
-                             _mm512_shuffle_f32x4(u1, u3, 0xDD)};
+        // Transpose each quad's 4×4 (lane 4q + t of y[c] → element 4t + c of o[q]) in two
+        // rounds of two-source permutes: columns 0 and 1 (e01, f01) and 2 and 3 (e23, f23) of two
+        // quads interleaved, then the two column pairs of each quad.
+        const __m512i pairs =
+            _mm512_setr_epi32(0, 16, 1, 17, 2, 18, 3, 19, 4, 20, 5, 21, 6, 22, 7, 23);
+        const __m512i quad =
+            _mm512_setr_epi32(0, 1, 16, 17, 2, 3, 18, 19, 4, 5, 20, 21, 6, 7, 22, 23);
+        const __m512i eight = _mm512_set1_epi32(8);
+        const __m512i pairs_hi = _mm512_add_epi32(pairs, eight),
+                      quad_odd = _mm512_add_epi32(quad, eight);
+        const __m512 e01 = _mm512_permutex2var_ps(y[0], pairs, y[1]); // quads 0, 1
+        const __m512 e23 = _mm512_permutex2var_ps(y[2], pairs, y[3]);
+        const __m512 f01 = _mm512_permutex2var_ps(y[0], pairs_hi, y[1]); // quads 2, 3
+        const __m512 f23 = _mm512_permutex2var_ps(y[2], pairs_hi, y[3]);
+        const __m512 o[4] = {
+            _mm512_permutex2var_ps(e01, quad, e23), _mm512_permutex2var_ps(e01, quad_odd, e23),
+            _mm512_permutex2var_ps(f01, quad, f23), _mm512_permutex2var_ps(f01, quad_odd, f23)};
         for (int q = 0; q < 4; ++q) {
             const auto& qd = quads[std::size_t(q)];
             const int row = 4 * qd.ty + r;
