@@ -76,17 +76,25 @@ struct MapSource {
 };
 static_assert(nn::WeightSource<MapSource>);
 
-/// Runs conv2d through a planned workspace, as the networks do.
-std::vector<float> run_conv(const std::vector<float>& in, Shape4 s, const std::vector<float>& w,
-                            const std::vector<float>& bias, const Conv2dSpec& c) {
+/// Runs `op(in, out, ws)` through a planned workspace, as the networks do: once on shape-only
+/// views, then on `in` (shape s) into an output of shape o.
+template <class Op>
+std::vector<float> run_planned(const std::vector<float>& in, Shape4 s, Shape4 o, Op&& op) {
     nn::Workspace ws;
-    const Shape4 o = c.output_shape(s);
-    const nn::Epilogue e{.bias = bias.empty() ? nullptr : bias.data()};
-    nn::conv2d({nullptr, s}, {nullptr, o}, w.data(), c, e, ws);
+    op(nn::View4<const float>{nullptr, s}, nn::View4<float>{nullptr, o}, ws);
     ws.commit();
     std::vector<float> out(std::size_t(o.numel()));
-    nn::conv2d({in.data(), s}, {out.data(), o}, w.data(), c, e, ws);
+    op(nn::View4<const float>{in.data(), s}, nn::View4<float>{out.data(), o}, ws);
     return out;
+}
+
+/// Runs conv2d through a planned workspace.
+std::vector<float> run_conv(const std::vector<float>& in, Shape4 s, const std::vector<float>& w,
+                            const std::vector<float>& bias, const Conv2dSpec& c) {
+    const nn::Epilogue e{.bias = bias.empty() ? nullptr : bias.data()};
+    return run_planned(in, s, c.output_shape(s), [&](auto x, auto y, nn::Workspace& ws) {
+        nn::conv2d(x, y, w.data(), c, e, ws);
+    });
 }
 
 } // namespace
@@ -189,20 +197,16 @@ TEST_SUITE("nn") {
             // Each tile size on its own (F(4×4) where a tile row is a multiple of 4 tiles), to
             // the rounding its transforms allow: F(4×4)'s coefficients (up to 5 in, 8 out) lose
             // about 8× F(2×2)'s fp32 precision.
+            const nn::Epilogue e{.bias = b.data()};
             const auto winograd = [&]<int M>() {
-                const Shape4 o = spec.output_shape(s);
-                const nn::Epilogue e{.bias = b.data()};
-                nn::Workspace ws;
-                nn::conv2d_winograd<M>({nullptr, s}, {nullptr, o}, w.data(), s.c, out_channels, e,
-                                       ws);
-                ws.commit();
-                std::vector<float> out(std::size_t(o.numel()));
-                nn::conv2d_winograd<M>({in.data(), s}, {out.data(), o}, w.data(), s.c, out_channels,
-                                       e, ws);
+                const auto out = run_planned(
+                    in, s, spec.output_shape(s), [&](auto x, auto y, nn::Workspace& ws) {
+                        nn::conv2d_winograd<M>(x, y, w.data(), s.c, out_channels, e, ws);
+                    });
                 return max_abs_diff(out.data(), ref);
             };
             CHECK(winograd.template operator()<2>() < 2e-6 * scale);
-            if ((s.w + 3) / 4 % 4 == 0)
+            if (nn::detail::winograd::winograd_quads_fit(s.w))
                 CHECK(winograd.template operator()<4>() < 2e-5 * scale);
 #endif
         }

@@ -294,6 +294,12 @@ inline void output_tiles(const float* mt, const float* mt_next, std::int64_t xi_
         }
 }
 
+/// Whether F(4×4, 3×3)'s tile rows of a w-wide map are whole quads (⌈w/4⌉ a multiple of 4),
+/// which its transforms (input_columns, output_columns) need.
+[[nodiscard]] constexpr bool winograd_quads_fit(int w) noexcept {
+    return (w + 3) / 4 % 4 == 0;
+}
+
 /// F(4×4, 3×3)'s tiles, numbered t = b·tiles + ty·tw + tx over the samples of a group (the
 /// GEMMs' columns), are transformed 16 consecutive columns of one channel at a time: with tw a
 /// multiple of 4, each quad of lanes (4q … 4q + 3) is 4 tiles of one tile row, and a vector is
@@ -327,6 +333,9 @@ inline void input_columns(const std::array<Quad<const float>, 4>& quads, int h, 
     // x[j], lanes 4q + t: element 4·t + j mod 4 of quad q's load at column 4·tx − 1 (j < 4) or
     // 4·tx + 3 (j ≥ 4), tile tx + t reading columns 4·(tx + t) − 1 … 4·(tx + t) + 4.
     const __m512i tile = _mm512_setr_epi32(0, 4, 8, 12, 0, 4, 8, 12, 0, 4, 8, 12, 0, 4, 8, 12);
+    __m512i idx[4];
+    for (int k = 0; k < 4; ++k)
+        idx[k] = _mm512_add_epi32(tile, _mm512_set1_epi32(k));
     __m512 out[36];
     input_transform<4>(
         [&](int r, __m512(&x)[6]) {
@@ -342,9 +351,7 @@ inline void input_columns(const std::array<Quad<const float>, 4>& quads, int h, 
                 const __m512 hi = load_padded(row, 4 * qd.tx + 3, w);
                 const __mmask16 lanes = __mmask16(0xF << (4 * q));
                 for (int j = 0; j < 6; ++j)
-                    x[j] = _mm512_mask_permutexvar_ps(
-                        x[j], lanes, _mm512_add_epi32(tile, _mm512_set1_epi32(j % 4)),
-                        j < 4 ? lo : hi);
+                    x[j] = _mm512_mask_permutexvar_ps(x[j], lanes, idx[j % 4], j < 4 ? lo : hi);
             }
         },
         out);
@@ -416,7 +423,7 @@ void conv2d_winograd(View4<const float> in, View4<float> out, const float* weigh
     constexpr int products = (M + 2) * (M + 2);
     const int h = in.shape.h, w = in.shape.w;
     const int th = (h + M - 1) / M, tw = (w + M - 1) / M;
-    SPVLOC_ASSERT(M == 2 || tw % 4 == 0);
+    SPVLOC_ASSERT(M == 2 || wg::winograd_quads_fit(w));
     const std::int64_t tiles = std::int64_t(th) * tw; // per sample
     const std::int64_t per_sample = products * (cin + cout) * tiles;
     // Equal groups (40 samples in two of 20, not 29 + 11): every group's GEMMs stay wide.
@@ -511,9 +518,8 @@ void conv2d_winograd(View4<const float> in, View4<float> out, const float* weigh
 /// error of the operands (the paper network's x1 stage 1.4 → 2.7 %, against the 3 % bound).
 [[nodiscard]] constexpr int winograd_tile(int n, int h, int w,
                                           tensor::GemmPrecision precision) noexcept {
-    const int tw = (w + 3) / 4;
-    const std::int64_t columns = std::int64_t(n) * ((h + 3) / 4) * tw;
-    return precision == tensor::GemmPrecision::fp32 && tw % 4 == 0 &&
+    const std::int64_t columns = std::int64_t(n) * ((h + 3) / 4) * ((w + 3) / 4);
+    return precision == tensor::GemmPrecision::fp32 && detail::winograd::winograd_quads_fit(w) &&
                    columns >= tensor::detail::avx512::nr
                ? 4
                : 2;
