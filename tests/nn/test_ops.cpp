@@ -133,6 +133,38 @@ TEST_SUITE("nn") {
               .groups = 6}},
             {{1, 8, 5, 5},
              {.in_channels = 8, .out_channels = 8, .kernel = 3, .padding = 1, .groups = 8}},
+            // Depth-wise as EfficientNet's MBConv runs it (8-float rows, stride 2 on even and
+            // odd maps), a 5×5 kernel with stride 2, no padding, and more planes than slots.
+            {{1, 40, 8, 8},
+             {.in_channels = 40,
+              .out_channels = 40,
+              .kernel = 3,
+              .padding = 1,
+              .groups = 40,
+              .bias = true}},
+            {{2, 24, 32, 32},
+             {.in_channels = 24,
+              .out_channels = 24,
+              .kernel = 3,
+              .stride = 2,
+              .padding = 1,
+              .groups = 24}},
+            {{1, 3, 9, 11},
+             {.in_channels = 3,
+              .out_channels = 3,
+              .kernel = 3,
+              .stride = 2,
+              .padding = 1,
+              .groups = 3}},
+            {{2, 4, 13, 10},
+             {.in_channels = 4,
+              .out_channels = 4,
+              .kernel = 5,
+              .stride = 2,
+              .padding = 2,
+              .groups = 4}},
+            {{3, 5, 7, 15},
+             {.in_channels = 5, .out_channels = 5, .kernel = 3, .padding = 0, .groups = 5}},
             {{1, 2, 300, 40},
              {.in_channels = 2, .out_channels = 3, .kernel = 3, .padding = 1}}, // big map
             {{40, 16, 8, 18}, // the pair stage: implicit-GEMM panels span samples
@@ -225,8 +257,9 @@ TEST_SUITE("nn") {
         const Shape4 s{3, 4, 7, 15};
         const auto in = random_values(std::size_t(s.numel()), 11);
         const auto k = random_values(4 * 9, 12);
-        std::vector<float> out(std::size_t(s.numel()));
-        nn::depthwise_conv2d({in.data(), s}, {out.data(), s}, k.data(), 0, 3, 1, 1, {});
+        const auto out = run_planned(in, s, s, [&](auto x, auto y, nn::Workspace& ws) {
+            nn::depthwise_conv2d(x, y, k.data(), 0, 3, 1, 1, {}, ws);
+        });
         // Per sample this is a grouped convolution with groups = C and the same kernel.
         const Conv2dSpec dw{
             .in_channels = 4, .out_channels = 4, .kernel = 3, .padding = 1, .groups = 4};

@@ -502,8 +502,7 @@ template <NetworkConfig Config> class SpvlocNetwork {
         const Shape4 s = feats.shape;
         const int r = head.r_dim;
         auto c = corr.shape == s ? corr : ws_.tensor(s);
-        if (!c.empty())
-            depthwise_conv2d(feats, c, q.f_hat.data(), 0, 3, 1, 1, {});
+        depthwise_conv2d(feats, c, q.f_hat.data(), 0, 3, 1, 1, {}, ws_);
         auto cat = ws_.tensor({s.n, 3 * r, s.h, s.w});
         auto tmp = ws_.tensor(s);
         // R* input order [r2 (pano · F̃), r3 (pano − F̃), r1 (correlation)].

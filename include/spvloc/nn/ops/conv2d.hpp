@@ -6,9 +6,12 @@
 #pragma once
 
 #include <algorithm>
+#include <array>
 #include <cstdint>
+#include <span>
 
 #include <spvloc/core/parallel.hpp>
+#include <spvloc/core/simd.hpp>
 #include <spvloc/nn/ops/pointwise.hpp>
 #include <spvloc/nn/ops/winograd.hpp>
 #include <spvloc/nn/workspace.hpp>
@@ -45,47 +48,122 @@ struct Conv2dSpec {
     }
 };
 
+namespace detail {
+
+/// dst[m] = src[m·s] for m < ⌈n/s⌉: a row of n floats' share of one stride phase.
+inline void copy_strided(const float* src, int n, int s, float* dst) noexcept {
+    const int count = (n + s - 1) / s;
+#if defined(__AVX512F__)
+    if (s <= 2) { // masked vectors: a call to memmove costs more than these short rows
+        for (int m = 0; m < count; m += 16) {
+            const __mmask16 tail = simd::first_lanes(count - m);
+            if (s == 1) {
+                _mm512_mask_storeu_ps(dst + m, tail, _mm512_maskz_loadu_ps(tail, src + m));
+                continue;
+            }
+            const __m512 lo = _mm512_maskz_loadu_ps(simd::first_lanes(n - 2 * m), src + 2 * m);
+            const __m512 hi =
+                _mm512_maskz_loadu_ps(simd::first_lanes(n - 2 * m - 16), src + 2 * m + 16);
+            _mm512_mask_storeu_ps(dst + m, tail, simd::deinterleave(lo, hi, 0));
+        }
+        return;
+    }
+#endif
+    for (int m = 0; m < count; ++m)
+        dst[m] = src[m * s];
+}
+
+/// out[y·ow + x] = Σ_taps w[tap] · pad[offset[tap] + y·wq + x]: one depth-wise output plane
+/// (oh × ow) from its padded stride phases (depthwise_conv2d), the taps summed in order.
+inline void depthwise_taps(const float* pad, const float* w, std::span<const std::int64_t> offset,
+                           int oh, int ow, int wq, float* out) noexcept {
+    for (int y = 0; y < oh; ++y) {
+        const float* row = pad + std::int64_t(y) * wq;
+        float* dst = out + std::int64_t(y) * ow;
+#if defined(__AVX512F__)
+        for (int x = 0; x < ow; x += 16) {
+            const __mmask16 m = simd::first_lanes(ow - x);
+            __m512 a = _mm512_setzero_ps();
+            for (std::size_t tap = 0; tap < offset.size(); ++tap)
+                a = _mm512_fmadd_ps(_mm512_set1_ps(w[tap]),
+                                    _mm512_maskz_loadu_ps(m, row + offset[tap] + x), a);
+            _mm512_mask_storeu_ps(dst + x, m, a);
+        }
+#else
+        std::fill_n(dst, ow, 0.f);
+        for (std::size_t tap = 0; tap < offset.size(); ++tap)
+            for (int x = 0; x < ow; ++x)
+                dst[x] += w[tap] * row[offset[tap] + x];
+#endif
+    }
+}
+
+} // namespace detail
+
 /// Depth-wise correlation/convolution: out[n,c] = sum_{i,j} w[c,i,j] · in[n,c, y·s−p+i, x·s−p+j]
-/// (cross-correlation, zero padding, no flip). `weight` holds k×k values per channel;
+/// (cross-correlation, zero padding, no flip; k ≤ 8). `weight` holds k×k values per channel;
 /// `weight_batch_stride` is 0 when one kernel set serves every sample (SPVLoc's query kernel F̂
 /// shared across panoramas) and C·k·k for per-sample kernels. No epilogue bias when null.
+///
+/// Each plane is copied once into zero-padded scratch split into its s×s stride phases (phase
+/// (a, b) holds padded rows a, a + s, … and columns b, b + s, …, hq × wq each), so that tap (i, j)
+/// of output row y reads phase (i mod s, j mod s) at row y + i/s from column j/s on: every tap
+/// of a row is one contiguous (masked) vector load for any stride. Scratch is one slot per
+/// group of planes.
 inline void depthwise_conv2d(View4<const float> in, View4<float> out, const float* weight,
                              std::int64_t weight_batch_stride, int kernel, int stride, int padding,
-                             const Epilogue& e) noexcept {
+                             const Epilogue& e, Workspace& ws) noexcept {
+    const int c = in.shape.c, ih = in.shape.h, iw = in.shape.w, s = stride, k = kernel;
+    const int oh = out.shape.h, ow = out.shape.w;
+    SPVLOC_ASSERT(out.shape.c == c && out.shape.n == in.shape.n && k <= 8 && s <= 8);
+    const int hq = (ih + 2 * padding + s - 1) / s, wq = (iw + 2 * padding + s - 1) / s;
+    const std::int64_t phase = std::int64_t(hq) * wq;
+    std::array<std::int64_t, 64> offsets{}; // per tap (i, j): its phase and shift
+    for (int i = 0; i < k; ++i)
+        for (int j = 0; j < k; ++j)
+            offsets[std::size_t(i * k + j)] =
+                ((i % s) * s + j % s) * phase + std::int64_t(i / s) * wq + j / s;
+    const std::span<const std::int64_t> offset(offsets.data(), std::size_t(k * k));
+    // Per column phase b: the first input column x0 with x0 + padding ≡ b (mod s), and where
+    // it goes in the phase's row.
+    std::array<int, 8> first{}, column{};
+    for (int b = 0; b < s; ++b) {
+        first[std::size_t(b)] = ((b - padding) % s + s) % s;
+        column[std::size_t(b)] = (first[std::size_t(b)] + padding) / s;
+    }
+    const std::int64_t padded = std::int64_t(s) * s * phase;
+    const std::int64_t slot = (padded + 15) / 16 * 16;
+    const std::int64_t planes = std::int64_t(in.shape.n) * c;
+    constexpr std::int64_t slots_max = 32; ///< groups enough for any team to balance
+    const std::int64_t slots = std::clamp<std::int64_t>(planes, 1, slots_max);
+    WorkspaceScope scope(ws);
+    float* scratch = ws.alloc(std::size_t(slots * slot));
     if (out.empty())
         return;
-    const int c = in.shape.c, ih = in.shape.h, iw = in.shape.w;
-    const int oh = out.shape.h, ow = out.shape.w;
-    SPVLOC_ASSERT(out.shape.c == c && out.shape.n == in.shape.n);
-    for_planes(std::int64_t(in.shape.n) * c, in.shape.plane(), [&](std::int64_t idx) {
-        const int n = int(idx / c), ch = int(idx % c);
-        const float* src = in.plane(n, ch);
-        float* dst = out.plane(n, ch);
-        const float* w = weight + n * weight_batch_stride + std::int64_t(ch) * kernel * kernel;
-        std::fill(dst, dst + std::int64_t(oh) * ow, 0.f);
-        for (int i = 0; i < kernel; ++i)
-            for (int j = 0; j < kernel; ++j) {
-                const float wv = w[i * kernel + j];
-                // valid x range: 0 <= x*stride - padding + j < iw
-                const int x0 = std::max(0, (padding - j + stride - 1) / stride);
-                const int last = iw - 1 + padding - j;
-                const int x1 = last < 0 ? 0 : std::min(ow, last / stride + 1);
-                for (int y = 0; y < oh; ++y) {
-                    const int sy = y * stride - padding + i;
-                    if (sy < 0 || sy >= ih)
-                        continue;
-                    const float* row = src + std::int64_t(sy) * iw - padding + j;
-                    float* orow = dst + std::int64_t(y) * ow;
-                    if (stride == 1)
-                        for (int x = x0; x < x1; ++x)
-                            orow[x] += wv * row[x];
-                    else
-                        for (int x = x0; x < x1; ++x)
-                            orow[x] += wv * row[x * stride];
+    for_planes(slots, in.shape.plane() * ((planes + slots - 1) / slots), [&](std::int64_t group) {
+        float* pad = scratch + group * slot;
+        for (std::int64_t idx = group * planes / slots; idx < (group + 1) * planes / slots; ++idx) {
+            const int n = int(idx / c), ch = int(idx % c);
+            std::fill_n(pad, padded, 0.f);
+            // Input row y is padded row y + padding: row q of row phase a (a counts up to s).
+            for (int y = 0, a = padding % s, q = padding / s; y < ih; ++y) {
+                const float* row = in.plane(n, ch) + std::int64_t(y) * iw;
+                for (int b = 0; b < s; ++b) {
+                    const int x0 = first[std::size_t(b)];
+                    if (x0 < iw)
+                        detail::copy_strided(row + x0, iw - x0, s,
+                                             pad + (a * s + b) * phase + std::int64_t(q) * wq +
+                                                 column[std::size_t(b)]);
                 }
+                if (++a == s)
+                    a = 0, ++q;
             }
-        const float* res = e.residual.empty() ? nullptr : e.residual.plane(n, ch);
-        apply_epilogue(dst, std::int64_t(oh) * ow, ch, e, res);
+            float* dst = out.plane(n, ch);
+            detail::depthwise_taps(pad, weight + n * weight_batch_stride + std::int64_t(ch) * k * k,
+                                   offset, oh, ow, wq, dst);
+            const float* res = e.residual.empty() ? nullptr : e.residual.plane(n, ch);
+            apply_epilogue(dst, std::int64_t(oh) * ow, ch, e, res);
+        }
     });
 }
 
@@ -195,7 +273,7 @@ inline void conv2d(View4<const float> in, View4<float> out, const float* weight,
     SPVLOC_ASSERT(in.shape.c == s.in_channels);
     SPVLOC_ASSERT(out.shape == s.output_shape(in.shape));
     if (s.depthwise()) {
-        depthwise_conv2d(in, out, weight, 0, s.kernel, s.stride, s.padding, e);
+        depthwise_conv2d(in, out, weight, 0, s.kernel, s.stride, s.padding, e, ws);
         return;
     }
     const int nbatch = in.shape.n, oh = out.shape.h, ow = out.shape.w;

@@ -93,13 +93,6 @@ namespace detail::winograd {
     return tw <= 8 ? 2 : 1;
 }
 
-/// Lanes 2i + offset of the 32 floats (lo, hi): the even (offset 0) or odd (1) elements.
-[[nodiscard]] inline __m512 deinterleave(__m512 lo, __m512 hi, int offset) noexcept {
-    const __m512i even =
-        _mm512_setr_epi32(0, 2, 4, 6, 8, 10, 12, 14, 16, 18, 20, 22, 24, 26, 28, 30);
-    return _mm512_permutex2var_ps(lo, _mm512_add_epi32(even, _mm512_set1_epi32(offset)), hi);
-}
-
 /// The 16 floats of `row` (width w) from column c0 on, zero outside [0, w): the zero padding.
 /// Lanes outside the row are masked off and never read, so c0 may be −1 or run past the row.
 [[nodiscard]] inline __m512 load_padded(const float* row, int c0, int w) noexcept {
@@ -174,8 +167,8 @@ inline void input_tiles(const float* src, const float* next, int h, int w, float
                     const __m512 b0 = b ? load_padded(b, -1, w) : _mm512_setzero_ps();
                     const __m512 a2 = a ? load_padded(a, 1, w) : _mm512_setzero_ps();
                     const __m512 b2 = b ? load_padded(b, 1, w) : _mm512_setzero_ps();
-                    x[0] = deinterleave(a0, b0, 0), x[1] = deinterleave(a0, b0, 1);
-                    x[2] = deinterleave(a2, b2, 0), x[3] = deinterleave(a2, b2, 1);
+                    x[0] = simd::deinterleave(a0, b0, 0), x[1] = simd::deinterleave(a0, b0, 1);
+                    x[2] = simd::deinterleave(a2, b2, 0), x[3] = simd::deinterleave(a2, b2, 1);
                 },
                 out);
             for (int xi = 0; xi < 16; ++xi) {
@@ -199,8 +192,8 @@ inline void input_tiles(const float* src, const float* next, int h, int w, float
                     const int c0 = 2 * tx - 1; // tile tx + i reads columns c0 + 2i … c0 + 2i + 3
                     const __m512 a0 = load_padded(a, c0, w), a1 = load_padded(a, c0 + 16, w);
                     const __m512 b0 = load_padded(a, c0 + 2, w), b1 = load_padded(a, c0 + 18, w);
-                    x[0] = deinterleave(a0, a1, 0), x[1] = deinterleave(a0, a1, 1);
-                    x[2] = deinterleave(b0, b1, 0), x[3] = deinterleave(b0, b1, 1);
+                    x[0] = simd::deinterleave(a0, a1, 0), x[1] = simd::deinterleave(a0, a1, 1);
+                    x[2] = simd::deinterleave(b0, b1, 0), x[3] = simd::deinterleave(b0, b1, 1);
                 },
                 out);
             const __mmask16 m = simd::first_lanes(tw - tx);
