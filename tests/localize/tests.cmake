@@ -71,18 +71,18 @@ endif()
 
 # The shipped model (models/README.md) on a small fixed test set: 6 homes with seeds
 # 20001000–20001005 (outside training, validation and the model card's held-out homes), 244
-# queries, FoV 90, pitch/roll ±10, global 1.2 m grid. Measured for the shipped file (run 6 step
-# 30,500): paper protocol top-1 R@1m 65.2 %, top-3 83.2 %, top-1 with the top 3 refined and
-# re-ranked 64.8 %, top-3 with the candidates spaced 1 m apart 86.9 %; the recommended pipeline
-# (default) top-1 68.4 % with a confidence AUROC of 0.769; chance 3.3 %. The floors sit 4–5
-# points (AUROC 0.08) below.
+# queries, FoV 90, pitch/roll ±10, global 1.2 m grid. Measured for the shipped file (the long
+# run's step 81,000, mini-q256, 2026-12-25): paper protocol top-1 R@1m 69.3 %, top-3 84.8 %,
+# top-1 with the top 3 refined and re-ranked 73.0 %, top-3 with the candidates spaced 1 m apart
+# 92.6 %; the recommended pipeline (default) top-1 73.8 % with a confidence AUROC of 0.732;
+# chance 3.3 %. The floors sit 4–5 points (AUROC 0.08) below.
 # Retraining the model means refitting its confidence and re-measuring and moving them.
 if(SPVLOC_BUILD_TOOLS)
   add_test(NAME localize_shipped_model COMMAND ${CMAKE_COMMAND} -DSPVLOC=$<TARGET_FILE:spvloc_cli>
     -DMODEL=${PROJECT_SOURCE_DIR}/models/spvloc-mini.safetensors
     -DOUT=${SPVLOC_TEST_OUTPUT_DIR}/shipped_model -DSEED=20001000 -DHOMES=6
-    -DMIN_RECALL=0.60 -DMIN_TOP3=0.78 -DMIN_RERANK=0.60 -DMIN_SPACED_TOP3=0.82
-    -DMIN_RECOMMENDED=0.64 -DMIN_AUROC=0.69
+    -DMIN_RECALL=0.65 -DMIN_TOP3=0.80 -DMIN_RERANK=0.68 -DMIN_SPACED_TOP3=0.88
+    -DMIN_RECOMMENDED=0.69 -DMIN_AUROC=0.65
     -P ${CMAKE_CURRENT_SOURCE_DIR}/localize/shipped_model.cmake)
   set_tests_properties(localize_shipped_model PROPERTIES TIMEOUT 900)
 endif()
