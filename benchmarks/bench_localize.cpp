@@ -166,6 +166,14 @@ BENCHMARK(BM_localize<nn::MiniConfig>)
     ->Args({40, 1, 1})
     ->Unit(benchmark::kMillisecond)
     ->Iterations(5);
+// The shipped file's configuration (mini with the paper's 256² queries, models/README.md).
+BENCHMARK(BM_localize<nn::MiniQ256Config>)
+    ->Args({40, 0, 0})
+    ->Args({40, 1, 0})
+    ->Args({40, 0, 1})
+    ->Args({40, 1, 1})
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(5);
 BENCHMARK(BM_prepare<nn::PaperConfig>)
     ->Arg(120)
     ->Arg(60)

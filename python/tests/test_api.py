@@ -42,9 +42,10 @@ def home(tmp_path_factory):
         row = next(csv.DictReader(f))
     query = root / "set" / row["path"] / "rgb_rawlight.png"
     cache = root / "cache.safetensors"
-    run_cli("prepare", scene, "--model", MODEL, "--out", cache, "--threads", 1)
+    prepared = run_cli("prepare", scene, "--model", MODEL, "--out", cache, "--threads", 1)
     pano = next(scene.glob("2D_rendering/*/panorama/full/rgb_rawlight.png"))
-    return {"scene": scene, "query": query, "cache": cache, "pano": pano, "root": root}
+    return {"scene": scene, "query": query, "cache": cache, "pano": pano, "root": root,
+            "prepared": prepared}
 
 
 @pytest.fixture(scope="module")
@@ -65,7 +66,8 @@ def test_localize_equals_cli(home, from_scene):
     assert len(ours["candidates"]) == 3
     assert set(ours["timing_ms"]) >= {"encode_query", "score", "total"}
     assert from_scene.prepare_ms > 0 and from_scene.references > 0
-    assert from_scene.architecture == "mini" and from_scene.has_scene
+    # The shipped file's configuration, as the CLI's prepare reports it ("model 'mini-q256' …").
+    assert f"model '{from_scene.architecture}' " in home["prepared"] and from_scene.has_scene
 
 
 def test_cache_equals_scene(home, from_scene):
