@@ -141,10 +141,11 @@ inline void depthwise_conv2d(View4<const float> in, View4<float> out, const floa
     if (out.empty())
         return;
     for_planes(slots, in.shape.plane() * ((planes + slots - 1) / slots), [&](std::int64_t group) {
+        // Every plane writes the same interior positions, so the padding is zeroed once per slot.
         float* pad = scratch + group * slot;
+        std::fill_n(pad, padded, 0.f);
         for (std::int64_t idx = group * planes / slots; idx < (group + 1) * planes / slots; ++idx) {
             const int n = int(idx / c), ch = int(idx % c);
-            std::fill_n(pad, padded, 0.f);
             // Input row y is padded row y + padding: row q of row phase a (a counts up to s).
             for (int y = 0, a = padding % s, q = padding / s; y < ih; ++y) {
                 const float* row = in.plane(n, ch) + std::int64_t(y) * iw;
